@@ -14,7 +14,12 @@ option(ES_NATIVE "Compile with -march=native (AVX-512 GEMM where the CPU has it)
 option(ES_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(ES_BUILD_BENCH "Build the benchmarks in bench/" ON)
 
-add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)
+# GCC 12's AVX-512 intrinsics, reached through Eigen's kernels under -march=native, raise a false
+# -Wmaybe-uninitialized on their `__m512 __Y = __Y;` placeholders (GCC PR 105593).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  add_compile_options(-Wno-maybe-uninitialized)
+endif()
 if(ES_NATIVE)
   add_compile_options(-march=native)
 endif()

@@ -1,10 +1,17 @@
 add_library(es_common STATIC
+  binary_io.cc
+  csv.cc
+  progress.cc
   rng.cc
   run_dir.cc
-  csv.cc
+  transition.cc
 )
 target_include_directories(es_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(es_common PUBLIC Eigen3::Eigen spdlog::spdlog)
 
 add_subdirectory(nn)
 add_subdirectory(env)
+
+# The acting half of an agent, shared by actors and the learner's evaluator.
+add_library(es_policy STATIC policy.cc)
+target_link_libraries(es_policy PUBLIC es_nn)

@@ -70,4 +70,16 @@ uint64_t Rng::below(uint64_t n) {
   return static_cast<uint64_t>(m >> 64);
 }
 
+void Rng::save(BinaryWriter& w) const {
+  for (uint64_t s : s_) w.pod(s);
+  w.pod(cached_normal_);
+  w.pod<uint8_t>(has_cached_normal_);
+}
+
+void Rng::load(BinaryReader& r) {
+  for (uint64_t& s : s_) s = r.pod<uint64_t>("rng state");
+  cached_normal_ = r.pod<double>("rng cached normal");
+  has_cached_normal_ = r.pod<uint8_t>("rng cached flag") != 0;
+}
+
 }  // namespace es

@@ -4,6 +4,8 @@
 
 #include <cstdint>
 
+#include "common/binary_io.h"
+
 namespace es {
 
 class Rng {
@@ -22,6 +24,10 @@ class Rng {
 
   // An independent stream derived from this seed and a stream index (e.g. per actor, per eval env).
   static Rng derive(uint64_t seed, uint64_t stream);
+
+  // The full state, for checkpoints: a restored Rng continues the same stream.
+  void save(BinaryWriter& w) const;
+  void load(BinaryReader& r);
 
  private:
   uint64_t s_[4];

@@ -1,0 +1,98 @@
+#include "common/nn/adam.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "common/nn/binary_io.h"
+
+namespace es::nn {
+namespace {
+
+constexpr uint32_t kAdamMagic = 0x44415345;  // "ESAD" in file byte order
+constexpr uint32_t kAdamVersion = 1;
+
+// The update makes three passes (m, v, θ); running them over L1-sized chunks keeps each chunk cached between them.
+constexpr Eigen::Index kChunk = 1024;
+
+}  // namespace
+
+Adam::Adam(int n, AdamConfig config) : config_(config) {
+  if (n < 0) throw std::invalid_argument("Adam: negative parameter count");
+  m_ = Vector::Zero(n);
+  v_ = Vector::Zero(n);
+}
+
+void Adam::step(Eigen::Ref<Vector> params, const Eigen::Ref<const Vector>& grads) {
+  if (params.size() != m_.size() || grads.size() != m_.size()) {
+    throw std::invalid_argument("Adam::step: expected " + std::to_string(m_.size()) + " parameters and gradients, got " +
+                                std::to_string(params.size()) + " and " + std::to_string(grads.size()));
+  }
+  ++steps_;
+  // Bias corrections in double: β2ᵗ stays near 1 for thousands of steps, where float would lose most digits.
+  const double t = static_cast<double>(steps_);
+  const double correction1 = 1.0 - std::pow(static_cast<double>(config_.beta1), t);
+  const double correction2 = 1.0 - std::pow(static_cast<double>(config_.beta2), t);
+  const auto step_size = static_cast<float>(config_.lr / correction1);
+  const auto sqrt_correction2 = static_cast<float>(std::sqrt(correction2));
+  const float b1 = config_.beta1, b2 = config_.beta2, eps = config_.eps;
+  const float one_minus_b1 = 1.0f - b1, one_minus_b2 = 1.0f - b2;
+
+  const Eigen::Index n = m_.size();
+  for (Eigen::Index start = 0; start < n; start += kChunk) {
+    const Eigen::Index len = std::min(kChunk, n - start);
+    const auto g = grads.segment(start, len).array();
+    auto m = m_.segment(start, len).array();
+    auto v = v_.segment(start, len).array();
+    m = b1 * m + one_minus_b1 * g;
+    v = b2 * v + one_minus_b2 * g.square();
+    // PyTorch's order of operations: θ -= step_size · m / (sqrt(v) / sqrt(1 − β2ᵗ) + eps).
+    params.segment(start, len).array() -= step_size * (m / (v.sqrt() / sqrt_correction2 + eps));
+  }
+}
+
+void Adam::save(std::ostream& os) const {
+  detail::ChecksummedWriter w(os, "adam state");
+  w.field(kAdamMagic);
+  w.field(kAdamVersion);
+  w.field(static_cast<int64_t>(m_.size()));
+  w.field(steps_);
+  w.bytes(m_.data(), sizeof(float) * static_cast<size_t>(m_.size()));
+  w.bytes(v_.data(), sizeof(float) * static_cast<size_t>(v_.size()));
+  w.finish();
+}
+
+void Adam::load(std::istream& is) {
+  detail::ChecksummedReader r(is, "adam state");
+  if (r.field<uint32_t>("magic") != kAdamMagic) r.fail("bad magic (not an Adam state)");
+  const auto version = r.field<uint32_t>("version");
+  if (version != kAdamVersion) {
+    r.fail("unsupported format version " + std::to_string(version) + " (expected " + std::to_string(kAdamVersion) +
+           ")");
+  }
+  const auto n = r.field<int64_t>("parameter count");
+  if (n != m_.size()) {
+    r.fail("expected " + std::to_string(m_.size()) + " parameters, found " + std::to_string(n));
+  }
+  const auto steps = r.field<int64_t>("step count");
+  if (steps < 0) r.fail("negative step count " + std::to_string(steps));
+  // Read into temporaries so that a failed load leaves the optimizer as it was.
+  Vector m(n), v(n);
+  r.bytes(m.data(), sizeof(float) * static_cast<size_t>(n), "first moment");
+  r.bytes(v.data(), sizeof(float) * static_cast<size_t>(n), "second moment");
+  r.verify_checksum();
+  m_ = std::move(m);
+  v_ = std::move(v);
+  steps_ = steps;
+}
+
+void polyak_update(Eigen::Ref<Vector> target, const Eigen::Ref<const Vector>& source, float tau) {
+  if (target.size() != source.size()) {
+    throw std::invalid_argument("polyak_update: target has " + std::to_string(target.size()) +
+                                " entries, source has " + std::to_string(source.size()));
+  }
+  target.array() = (1.0f - tau) * target.array() + tau * source.array();
+}
+
+}  // namespace es::nn

@@ -1,0 +1,35 @@
+#include "learner/evaluator.h"
+
+#include <cmath>
+#include <vector>
+
+#include "common/rng.h"
+
+namespace es {
+
+EvalResult evaluate(env::Env& env, Policy& policy, int episodes, uint64_t seed) {
+  Rng rng(seed);
+  std::vector<double> obs(env.spec().obs_dim), action(env.spec().act_dim);
+  std::vector<double> returns;
+  double length_sum = 0.0;
+  for (int e = 0; e < episodes; ++e) {
+    env.reset(rng, obs);
+    double ret = 0.0;
+    for (;;) {
+      policy.act(obs, action);
+      const env::StepResult r = env.step(action, obs);
+      ret += r.reward;
+      length_sum += 1.0;
+      if (r.terminated || r.truncated) break;
+    }
+    returns.push_back(ret);
+  }
+  EvalResult result;
+  for (double r : returns) result.return_mean += r / episodes;
+  for (double r : returns) result.return_std += (r - result.return_mean) * (r - result.return_mean) / episodes;
+  result.return_std = std::sqrt(result.return_std);
+  result.length_mean = length_sum / episodes;
+  return result;
+}
+
+}  // namespace es

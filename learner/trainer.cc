@@ -1,0 +1,124 @@
+#include "learner/trainer.h"
+
+#include <chrono>
+#include <filesystem>
+#include <sstream>
+
+#include "common/progress.h"
+#include "learner/agent_factory.h"
+
+namespace es {
+namespace {
+
+constexpr char kCheckpointMagic[] = "ESTRAIN";
+constexpr uint32_t kCheckpointVersion = 1;
+
+env::EnvOptions env_options(const TrainConfig& c) {
+  return {.model_dir = c.model_dir, .contact_forces = c.contact_forces};
+}
+
+}  // namespace
+
+// The learner's current actor as a PolicySource; its version is the update count + 1 (1 = initial weights).
+class Trainer::AgentPolicySource final : public PolicySource {
+ public:
+  explicit AgentPolicySource(const Agent& agent) : agent_(agent) {}
+  std::optional<uint64_t> latest(uint64_t have_version, std::vector<float>* params) override {
+    const auto version = static_cast<uint64_t>(agent_.updates()) + 1;
+    if (version <= have_version) return std::nullopt;
+    const auto p = agent_.policy_params();
+    params->assign(p.data(), p.data() + p.size());
+    return version;
+  }
+
+ private:
+  const Agent& agent_;
+};
+
+Trainer::Trainer(TrainConfig config, RunDir run, std::shared_ptr<spdlog::logger> log)
+    : config_(std::move(config)),
+      run_(std::move(run)),
+      log_(std::move(log)),
+      eval_env_(env::make_env(config_.env, env_options(config_))),
+      box_(eval_env_->spec().action_low, eval_env_->spec().action_high),
+      agent_(make_agent(config_, eval_env_->spec().obs_dim, box_)),
+      policy_source_(std::make_unique<AgentPolicySource>(*agent_)),
+      replay_(eval_env_->spec().obs_dim, eval_env_->spec().act_dim, config_.buffer_size,
+              Rng::derive(config_.seed, 2).next_u64()) {
+  actor_ = std::make_unique<ActorLoop>(env::make_env(config_.env, env_options(config_)), make_policy(*agent_, box_),
+                                       config_.exploration, Rng::derive(config_.seed, 0).next_u64());
+  const bool resume = !config_.resume.empty();
+  if (resume) load_checkpoint();
+  metrics_ = std::make_unique<TrainMetrics>(run_.file("train.csv"), run_.file("eval.csv"), resume, wall_offset_s_);
+}
+
+Trainer::~Trainer() = default;
+
+void Trainer::evaluate_now() {
+  Policy policy = make_policy(*agent_, box_);
+  const EvalResult r = evaluate(*eval_env_, policy, config_.eval_episodes, config_.seed + 100);
+  metrics_->add_eval(r, actor_->steps(), agent_->updates());
+  last_eval_ = r.return_mean;
+  log_->debug("eval at {} steps: return {:.1f} ± {:.1f} over {} episodes", actor_->steps(), r.return_mean,
+              r.return_std, config_.eval_episodes);
+}
+
+void Trainer::run(const std::atomic<bool>& stop) {
+  log_->info("training {} with {} (K={}, es-alpha={}) for {} steps in {}", config_.env, config_.algo,
+             config_.td3.critics, config_.td3.es.alpha, config_.steps, run_.root().string());
+  ProgressLine progress(config_.steps);
+  if (actor_->steps() == 0) evaluate_now();
+  double last_return = 0.0;
+  const int64_t first_step = actor_->steps();
+  const double start_wall = metrics_->wall_s();
+  while (actor_->steps() < config_.steps && !stop.load(std::memory_order_relaxed)) {
+    actor_->sync(*policy_source_);
+    if (const auto end = actor_->step(replay_)) last_return = end->episode_return;
+    const int64_t t = actor_->steps();
+    if (t > config_.exploration.start_steps && replay_.next(config_.batch_size, &batch_)) {
+      const auto t0 = std::chrono::steady_clock::now();
+      const UpdateStats stats = agent_->update(batch_);
+      const double update_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      metrics_->add_update(stats, update_s, t, agent_->updates(), config_.log_every);
+    }
+    if (t % config_.eval_every == 0) evaluate_now();
+    if (config_.checkpoint_every > 0 && t % config_.checkpoint_every == 0) save_checkpoint();
+    progress.update(t, last_return, last_eval_,
+                    static_cast<double>(t - first_step) / std::max(metrics_->wall_s() - start_wall, 1e-9));
+  }
+  progress.finish();
+  save_checkpoint();
+  if (stop.load()) log_->warn("interrupted at {} steps; resume with --resume {}", actor_->steps(), run_.root().string());
+  else log_->info("done: {} steps, {} updates, last eval {:.1f}", actor_->steps(), agent_->updates(), last_eval_);
+}
+
+// Checkpoint payload: env id | env steps | wall time | agent | replay | actor (counters and Rng).
+void Trainer::save_checkpoint() {
+  std::ostringstream payload;
+  BinaryWriter w(payload);
+  w.string(config_.env);
+  w.string(config_.algo);
+  w.pod<double>(metrics_ ? metrics_->wall_s() : wall_offset_s_);
+  agent_->save(w);
+  replay_.save(w);
+  actor_->save(w);
+  write_framed_file(run_.checkpoint("latest.ckpt"), kCheckpointMagic, kCheckpointVersion, payload.str());
+  log_->debug("checkpoint written at {} steps", actor_->steps());
+}
+
+void Trainer::load_checkpoint() {
+  const std::string path = run_.checkpoint("latest.ckpt");
+  std::istringstream payload(read_framed_file(path, kCheckpointMagic, kCheckpointVersion));
+  BinaryReader r(payload, path);
+  const std::string env = r.string("env id");
+  const std::string algo = r.string("algo");
+  if (env != config_.env || algo != config_.algo)
+    r.fail("checkpoint is " + algo + " on " + env + ", this run is " + config_.algo + " on " + config_.env);
+  wall_offset_s_ = r.pod<double>("wall time");
+  agent_->load(r);
+  replay_.load(r);
+  actor_->load(r);
+  log_->info("resumed from {} at {} steps, {} updates", path, actor_->steps(), agent_->updates());
+}
+
+}  // namespace es

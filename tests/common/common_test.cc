@@ -1,0 +1,134 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "common/binary_io.h"
+#include "common/csv.h"
+#include "common/rng.h"
+#include "common/transition.h"
+
+namespace es {
+namespace {
+
+std::string temp_path(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() / ("es_common_test_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  return (dir / name).string();
+}
+
+TEST(Rng, SameSeedSameStreamDifferentSeedDifferentStream) {
+  Rng a(42), b(42), c(43);
+  for (int i = 0; i < 100; ++i) {
+    const uint64_t x = a.next_u64();
+    EXPECT_EQ(x, b.next_u64());
+    EXPECT_NE(x, c.next_u64());
+  }
+}
+
+TEST(Rng, DistributionsHaveTheRightMoments) {
+  Rng rng(1);
+  const int n = 200000;
+  double sum = 0, sq = 0, usum = 0;
+  for (int i = 0; i < n; ++i) {
+    const double z = rng.normal();
+    sum += z;
+    sq += z * z;
+    const double u = rng.uniform(-1.0, 3.0);
+    ASSERT_GE(u, -1.0);
+    ASSERT_LT(u, 3.0);
+    usum += u;
+  }
+  EXPECT_NEAR(sum / n, 0.0, 0.01);
+  EXPECT_NEAR(sq / n, 1.0, 0.01);
+  EXPECT_NEAR(usum / n, 1.0, 0.01);
+  std::vector<int> counts(7, 0);
+  for (int i = 0; i < 70000; ++i) ++counts[rng.below(7)];
+  for (int c : counts) EXPECT_NEAR(c, 10000, 400);
+}
+
+TEST(Rng, SaveLoadContinuesTheStream) {
+  Rng a(9);
+  a.normal();  // leaves a cached Box–Muller draw, which must be saved too
+  std::stringstream s;
+  BinaryWriter w(s);
+  a.save(w);
+  Rng b(0);
+  BinaryReader r(s, "rng");
+  b.load(r);
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(a.normal(), b.normal());
+}
+
+TEST(Crc32, MatchesTheStandardCheckValue) {
+  const char* text = "123456789";
+  EXPECT_EQ(crc32(text, 9), 0xCBF43926u);
+}
+
+TEST(FramedFile, RoundTripsAndRefusesCorruptTruncatedOrForeignFiles) {
+  const std::string path = temp_path("frame.bin");
+  const std::string payload = "some payload bytes \x01\x02\x03";
+  write_framed_file(path, "ESTEST", 3, payload);
+  EXPECT_EQ(read_framed_file(path, "ESTEST", 3), payload);
+  EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
+
+  auto expect_refused = [&](const std::string& needle, auto&&... args) {
+    try {
+      read_framed_file(path, args...);
+      FAIL() << "accepted; expected '" << needle << "'";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  expect_refused("wrong magic", "OTHER", 3u);
+  expect_refused("format version 3", "ESTEST", 4u);
+  {
+    std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(-3, std::ios::end);
+    f.put('X');
+  }
+  expect_refused("checksum", "ESTEST", 3u);
+  std::filesystem::resize_file(path, std::filesystem::file_size(path) - 5);
+  expect_refused("truncated", "ESTEST", 3u);
+  std::filesystem::remove(path);
+  expect_refused("cannot open", "ESTEST", 3u);
+}
+
+TEST(Csv, WritesHeaderRowsAndAppendsOnlyUnderTheSameHeader) {
+  const std::string path = temp_path("m.csv");
+  std::filesystem::remove(path);
+  {
+    CsvWriter w(path, {"a", "b"}, false);
+    w.row({1, 0.25});
+    EXPECT_THROW(w.row({1}), std::logic_error);
+  }
+  {
+    CsvWriter w(path, {"a", "b"}, true);
+    w.row({2, std::nan("")});
+  }
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  EXPECT_EQ(ss.str(), "a,b\n1,0.25\n2,nan\n");
+  EXPECT_THROW(CsvWriter(path, {"a", "c"}, true), std::runtime_error);
+}
+
+TEST(Transition, ValidateNamesTheProblem) {
+  TransitionBatch b;
+  b.resize(2, 1, 3);
+  b.obs.setZero();
+  b.next_obs.setZero();
+  b.action.setZero();
+  b.reward.setZero();
+  b.terminated.setZero();
+  b.truncated.setZero();
+  EXPECT_EQ(validate(b, 2, 1), "");
+  EXPECT_NE(validate(b, 3, 1).find("observation dimension 2"), std::string::npos);
+  EXPECT_NE(validate(b, 2, 2).find("action dimension 1"), std::string::npos);
+  b.reward(2) = INFINITY;
+  EXPECT_NE(validate(b, 2, 1).find("reward[0, transition 2]"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace es

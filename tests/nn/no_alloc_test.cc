@@ -1,0 +1,152 @@
+// Checks that the training hot loop allocates nothing once warmed up. Counting operator new would miss Eigen,
+// which allocates through std::malloc, so this test binary interposes the C allocator itself (glibc forwards to
+// its __libc_* entry points) and counts calls made while a counter is armed.
+
+#include <atomic>
+#include <cerrno>
+#include <cstddef>
+#include <cstdlib>
+#include <memory>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "common/nn/adam.h"
+#include "common/nn/loss.h"
+#include "common/nn/mlp.h"
+#include "tests/nn/test_util.h"
+
+namespace {
+std::atomic<bool> g_armed{false};
+std::atomic<long> g_allocations{0};
+}  // namespace
+
+#if defined(__GLIBC__)
+#define ES_NN_COUNT_MALLOC 1
+
+namespace {
+void note_allocation() {
+  if (g_armed.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+}
+}  // namespace
+
+extern "C" {
+void* __libc_malloc(size_t size);
+void* __libc_calloc(size_t count, size_t size);
+void* __libc_realloc(void* ptr, size_t size);
+void* __libc_memalign(size_t alignment, size_t size);
+
+void* malloc(size_t size) noexcept {
+  note_allocation();
+  return __libc_malloc(size);
+}
+void* calloc(size_t count, size_t size) noexcept {
+  note_allocation();
+  return __libc_calloc(count, size);
+}
+void* realloc(void* ptr, size_t size) noexcept {
+  note_allocation();
+  return __libc_realloc(ptr, size);
+}
+void* aligned_alloc(size_t alignment, size_t size) noexcept {
+  note_allocation();
+  return __libc_memalign(alignment, size);
+}
+int posix_memalign(void** out, size_t alignment, size_t size) noexcept {
+  note_allocation();
+  void* p = __libc_memalign(alignment, size);
+  if (p == nullptr) return ENOMEM;
+  *out = p;
+  return 0;
+}
+}  // extern "C"
+#endif
+
+namespace es::nn {
+namespace {
+
+using testing::random_matrix;
+
+// Counts allocations from construction until count(); not reentrant.
+class AllocationCounter {
+ public:
+  AllocationCounter() {
+    g_allocations.store(0);
+    g_armed.store(true);
+  }
+  ~AllocationCounter() { g_armed.store(false); }
+  long count() {
+    g_armed.store(false);
+    return g_allocations.load();
+  }
+};
+
+class NoAlloc : public ::testing::Test {
+ protected:
+  void SetUp() override {
+#if !defined(ES_NN_COUNT_MALLOC)
+    GTEST_SKIP() << "malloc interposition needs glibc";
+#endif
+  }
+};
+
+TEST_F(NoAlloc, CounterSeesEigenAndNewAllocations) {
+  AllocationCounter counter;
+  Matrix m(64, 64);
+  auto v = std::make_unique<std::vector<int>>(100);
+  EXPECT_GE(counter.count(), 2);
+  m.setZero();
+}
+
+// One critic-style training step: forward, MSE, backward with parameter gradients, Adam, Polyak.
+void check_training_step(const MlpSpec& spec, int batch) {
+  Mlp online(spec), target(spec);
+  Rng rng(1);
+  online.init_default(rng);
+  target = online;
+  Adam adam(online.num_params());
+  const Matrix x = random_matrix(rng, spec.input_dim, batch);
+  const Matrix y = random_matrix(rng, spec.output_dim, batch);
+  Matrix grad(spec.output_dim, batch);
+  auto step = [&] {
+    target.forward(x);
+    mse_loss(online.forward(x), y, grad);
+    online.backward(grad, true);
+    online.backward(grad, false);
+    adam.step(online.params(), online.grads());
+    polyak_update(target.params(), online.params(), 0.005f);
+  };
+  step();  // warm-up: sizes the batch buffers
+
+  AllocationCounter counter;
+  for (int i = 0; i < 3; ++i) step();
+  EXPECT_EQ(counter.count(), 0) << to_string(spec) << " at batch " << batch;
+}
+
+TEST_F(NoAlloc, CriticStepAtBatch256) { check_training_step(MlpSpec{23, {256, 256}, 1}, 256); }
+TEST_F(NoAlloc, ActorStepAtBatch256) {
+  check_training_step(MlpSpec{17, {256, 256}, 6, Activation::kRelu, Activation::kTanh}, 256);
+}
+TEST_F(NoAlloc, WideEluStepAtBatch512) { check_training_step(MlpSpec{64, {400, 300}, 8, Activation::kElu}, 512); }
+TEST_F(NoAlloc, InferenceAtBatch1) { check_training_step(MlpSpec{17, {256, 256}, 6}, 1); }
+
+TEST_F(NoAlloc, ChangingBatchSizeReallocatesOnlyOnce) {
+  Mlp mlp(MlpSpec{8, {128}, 2});
+  Rng rng(2);
+  mlp.init_default(rng);
+  const Matrix a = random_matrix(rng, 8, 64), b = random_matrix(rng, 8, 32);
+  const Matrix grad = random_matrix(rng, 2, 32);
+  mlp.forward(a);
+  {
+    AllocationCounter counter;
+    mlp.forward(b);
+    EXPECT_GT(counter.count(), 0) << "a new batch size must resize the buffers";
+  }
+  AllocationCounter counter;
+  mlp.forward(b);
+  mlp.backward(grad);
+  EXPECT_EQ(counter.count(), 0);
+}
+
+}  // namespace
+}  // namespace es::nn

@@ -1,0 +1,1 @@
+es_add_test(replay_test SOURCES ring_buffer_test.cc LIBS es_replay)
