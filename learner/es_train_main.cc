@@ -1,7 +1,9 @@
 // es-train: the single-process mode. One actor, the replay and the learner in one deterministic process.
 
 #include <csignal>
+#include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 
 #include <CLI/CLI.hpp>
@@ -14,6 +16,13 @@ std::atomic<bool> g_stop{false};
 
 void on_signal(int) { g_stop.store(true); }
 
+// Errors are reported on one line (MuJoCo's parser messages span several).
+void print_error(const char* what) {
+  std::string line(what);
+  std::replace(line.begin(), line.end(), '\n', ' ');
+  std::fprintf(stderr, "es-train: error: %s\n", line.c_str());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -24,17 +33,26 @@ int main(int argc, char** argv) {
   std::vector<std::string> args(argv + 1, argv + argc);
   for (size_t i = 0; i + 1 < args.size(); ++i)
     if (args[i] == "--resume") {
-      args.insert(args.begin(), {"--config", args[i + 1] + "/config.toml"});
+      const std::string config_file = args[i + 1] + "/config.toml";
+      if (!std::filesystem::exists(config_file)) {
+        print_error(("--resume " + args[i + 1] + ": no run there (no config.toml)").c_str());
+        return 2;
+      }
+      args.insert(args.begin(), {"--config", config_file});
       break;
     }
   std::reverse(args.begin(), args.end());  // CLI11 takes the vector form in reverse order
   try {
     app.parse(args);
     es::finalize(config);
-  } catch (const CLI::ParseError& e) {
+    // Make the env once before anything touches the disk, so a bad --env or model file leaves no run dir behind.
+    es::env::make_env(config.env, {.model_dir = config.model_dir, .contact_forces = config.contact_forces});
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
     return app.exit(e);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "es-train: error: %s\n", e.what());
+    print_error(e.what());
     return 2;
   }
   try {
@@ -50,7 +68,7 @@ int main(int argc, char** argv) {
     trainer.run(g_stop);
     return g_stop.load() ? 130 : 0;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "es-train: error: %s\n", e.what());
+    print_error(e.what());
     return 1;
   }
 }

@@ -109,7 +109,7 @@ Eigen::Map<const Vector> Mlp::bias_grad(int l) const {
 
 void Mlp::init_default(Rng& rng) {
   for (const Layer& layer : layers_) {
-    const double bound = 1.0 / std::sqrt(static_cast<double>(layer.out));
+    const double bound = 1.0 / std::sqrt(static_cast<double>(layer.in));
     // W and b are adjacent in params(), so one pass in buffer order covers both.
     const Eigen::Index end = layer.bias_offset + layer.out;
     for (Eigen::Index i = layer.weight_offset; i < end; ++i) params_[i] = static_cast<float>(rng.uniform(-bound, bound));

@@ -182,7 +182,7 @@ TEST(EnvModelLookup, CustomModelIsTheExtensionPoint) {
 }
 
 TEST(EnvErrors, MuJoCoErrorsThrowInsteadOfExiting) {
-  // Also after a failed load, whose compiler swaps the global handler temporarily.
+  // Also after a failed load, which goes through MuJoCo's own compiler error handling.
   EXPECT_THROW(make_env("Hopper-v2", path_options("/nonexistent.xml")), std::runtime_error);
   const std::string msg = message_of<std::runtime_error>([] { mju_error("deliberate test error"); });
   EXPECT_TRUE(Contains(msg, "deliberate test error"));

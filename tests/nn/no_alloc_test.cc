@@ -21,7 +21,17 @@ std::atomic<bool> g_armed{false};
 std::atomic<long> g_allocations{0};
 }  // namespace
 
-#if defined(__GLIBC__)
+// Sanitizers bring their own malloc, which an interposer here would bypass.
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
+#define ES_NN_SANITIZED 1
+#endif
+#endif
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define ES_NN_SANITIZED 1
+#endif
+
+#if defined(__GLIBC__) && !defined(ES_NN_SANITIZED)
 #define ES_NN_COUNT_MALLOC 1
 
 namespace {
@@ -85,7 +95,7 @@ class NoAlloc : public ::testing::Test {
  protected:
   void SetUp() override {
 #if !defined(ES_NN_COUNT_MALLOC)
-    GTEST_SKIP() << "malloc interposition needs glibc";
+    GTEST_SKIP() << "malloc interposition needs glibc and no sanitizer";
 #endif
   }
 };

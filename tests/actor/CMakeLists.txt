@@ -1,0 +1,1 @@
+es_add_test(actor_test SOURCES actor_loop_test.cc LIBS es_actor)

@@ -1,0 +1,3 @@
+add_test(NAME cli.es_train_bad_input
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/es_train_cli_test.sh $<TARGET_FILE:es-train>)
+set_tests_properties(cli.es_train_bad_input PROPERTIES ENVIRONMENT "ES_MODEL_DIR=${ES_MODEL_DIR}" TIMEOUT 300)

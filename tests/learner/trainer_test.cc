@@ -1,0 +1,116 @@
+// The single-process mode end to end on real Hopper physics: determinism for a seed, the run directory, resume.
+
+#include "learner/trainer.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace es {
+namespace {
+
+std::filesystem::path fresh_dir(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() / ("es_trainer_test_" + std::to_string(::getpid())) / name;
+  std::filesystem::remove_all(dir);
+  return dir;
+}
+
+TrainConfig short_run(const std::filesystem::path& dir, uint64_t seed) {
+  TrainConfig c;
+  c.env = "Hopper-v2";
+  c.steps = 1500;
+  c.exploration.start_steps = 500;
+  c.eval_every = 500;
+  c.eval_episodes = 2;
+  c.batch_size = 64;
+  c.log_every = 100;
+  c.checkpoint_every = 0;
+  c.seed = seed;
+  c.td3.hidden = {32, 32};
+  c.run_dir = dir.string();
+  finalize(c);
+  return c;
+}
+
+void train(const TrainConfig& c) {
+  RunDir run(c.run_dir, !c.resume.empty());
+  auto log = make_run_logger(run, "test-" + std::to_string(reinterpret_cast<uintptr_t>(&c)));
+  Trainer trainer(c, run, log);
+  std::atomic<bool> stop{false};
+  trainer.run(stop);
+}
+
+// The CSV with its wall-clock columns blanked, since only they may differ between two runs of one seed.
+std::string without_wall_columns(const std::filesystem::path& csv) {
+  std::ifstream in(csv);
+  std::string line, out, header;
+  std::getline(in, header);
+  std::vector<bool> drop;
+  std::stringstream hs(header);
+  for (std::string col; std::getline(hs, col, ',');)
+    drop.push_back(col == "wall_s" || col == "updates_per_s" || col == "env_steps_per_s" || col == "update_ms");
+  while (std::getline(in, line)) {
+    std::stringstream ls(line);
+    size_t i = 0;
+    for (std::string cell; std::getline(ls, cell, ','); ++i) out += (i < drop.size() && drop[i] ? "-" : cell) + ",";
+    out += "\n";
+  }
+  return out;
+}
+
+TEST(Trainer, SameSeedGivesIdenticalMetricsDifferentSeedDoesNot) {
+  const auto a = fresh_dir("a"), b = fresh_dir("b"), c = fresh_dir("c");
+  train(short_run(a, 7));
+  train(short_run(b, 7));
+  train(short_run(c, 8));
+  for (const char* f : {"eval.csv", "train.csv"}) {
+    const std::string ra = without_wall_columns(a / f);
+    EXPECT_GT(std::count(ra.begin(), ra.end(), '\n'), 3) << f << " has too few rows";
+    EXPECT_EQ(ra, without_wall_columns(b / f)) << f << " differs between two runs of one seed";
+    EXPECT_NE(ra, without_wall_columns(c / f)) << f << " is the same for another seed";
+  }
+  EXPECT_TRUE(std::filesystem::exists(a / "checkpoints" / "latest.ckpt"));
+  EXPECT_TRUE(std::filesystem::exists(a / "log.txt"));
+}
+
+TEST(Trainer, ResumeContinuesTheRunAndAppendsToItsFiles) {
+  const auto dir = fresh_dir("resume");
+  train(short_run(dir, 3));
+  TrainConfig more = short_run(dir, 3);
+  more.resume = dir.string();
+  more.steps = 2500;
+  finalize(more);
+  train(more);
+  std::ifstream in(dir / "eval.csv");
+  std::string line, last;
+  int rows = 0;
+  while (std::getline(in, line)) {
+    last = line;
+    ++rows;
+  }
+  EXPECT_EQ(rows, 1 + 6) << "header + evals at 0, 500, ..., 2500";
+  EXPECT_EQ(last.substr(0, last.find(',')), "2500");
+  EXPECT_EQ(last.substr(last.find(',') + 1, 4), "2000") << "updates continue from the checkpoint: " << last;
+}
+
+TEST(Trainer, RefusesToOverwriteAnExistingRun) {
+  const auto dir = fresh_dir("twice");
+  train(short_run(dir, 1));
+  EXPECT_THROW(train(short_run(dir, 1)), std::runtime_error);
+}
+
+TEST(Trainer, RefusesACheckpointOfAnotherEnsemble) {
+  const auto dir = fresh_dir("mismatch");
+  train(short_run(dir, 1));
+  TrainConfig other = short_run(dir, 1);
+  other.resume = dir.string();
+  other.td3.critics = 3;
+  other.steps = 2000;
+  finalize(other);
+  EXPECT_THROW(train(other), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace es
