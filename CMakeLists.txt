@@ -29,11 +29,13 @@ find_package(mujoco REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(cppzmq REQUIRED)
 
 # Where es-* binaries look for MJCF models unless --model-dir or ES_MODEL_DIR says otherwise.
 set(ES_MODEL_DIR "${CMAKE_CURRENT_SOURCE_DIR}/common/env/models")
 
 add_subdirectory(common)
+add_subdirectory(proto)
 add_subdirectory(replay)
 add_subdirectory(learner)
 add_subdirectory(actor)

@@ -118,7 +118,6 @@ void Mlp::init_default(Rng& rng) {
 
 void Mlp::resize_batch(Eigen::Index batch) {
   batch_ = batch;
-  input_.resize(spec_.input_dim, batch);
   Eigen::Index workspace = 0;
   for (size_t l = 0; l < layers_.size(); ++l) {
     Layer& layer = layers_[l];
@@ -146,9 +145,10 @@ const Matrix& Mlp::forward(const Eigen::Ref<const Matrix>& x) {
     throw std::invalid_argument("Mlp::forward: expected input with " + std::to_string(spec_.input_dim) +
                                 " rows for MLP " + to_string(spec_) + ", got " + shape(x.rows(), x.cols()));
   }
-  if (x.cols() != batch_) resize_batch(x.cols());
   // Backward needs this batch's input for dW of the first layer, and the caller's x need not outlive the call.
+  // Copied before any resize, so x may even be a view of this MLP's previous output.
   input_ = x;
+  if (x.cols() != batch_) resize_batch(x.cols());
   for (int l = 0; l < num_layers(); ++l) {
     const Layer& layer = layers_[l];
     Matrix& z = pre_[l];

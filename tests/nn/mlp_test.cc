@@ -268,6 +268,18 @@ TEST(Mlp, BatchSizeChangesAreHandled) {
   }
 }
 
+TEST(Mlp, ForwardAcceptsAViewOfItsOwnOutput) {
+  Mlp mlp(MlpSpec{4, {16}, 4, Activation::kTanh});
+  Rng rng(34);
+  mlp.init_default(rng);
+  const Matrix x = random_matrix(rng, 4, 8);
+  const Matrix y = mlp.forward(x);
+  Mlp copy = mlp;
+  const Matrix want = copy.forward(y.leftCols(3));
+  // A new batch size reallocates the buffers that the argument points into; the input must be copied first.
+  EXPECT_EQ(mlp.forward(mlp.forward(x).leftCols(3)), want);
+}
+
 double fit_sine(Activation hidden, int steps) {
   Mlp mlp(MlpSpec{1, {64, 64}, 1, hidden});
   Rng rng(41);

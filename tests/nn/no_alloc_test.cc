@@ -101,11 +101,11 @@ class NoAlloc : public ::testing::Test {
 };
 
 TEST_F(NoAlloc, CounterSeesEigenAndNewAllocations) {
+  // Without this, a broken interposer would make every zero-allocation check below pass vacuously.
   AllocationCounter counter;
-  Matrix m(64, 64);
-  auto v = std::make_unique<std::vector<int>>(100);
+  const Matrix m(64, 64);
+  const auto v = std::make_unique<std::vector<int>>(100);
   EXPECT_GE(counter.count(), 2);
-  m.setZero();
 }
 
 // One critic-style training step: forward, MSE, backward with parameter gradients, Adam, Polyak.

@@ -1,0 +1,57 @@
+#include "proto/zmq_io.h"
+
+namespace es::wire {
+
+std::optional<Received> receive(zmq::socket_t& socket, bool router, zmq::recv_flags flags) {
+  zmq::message_t frame;
+  if (!socket.recv(frame, flags)) return std::nullopt;
+  Received r;
+  int frames = 1;
+  zmq::message_t payload;
+  bool have_payload = false;
+  if (router) r.routing_id.assign(frame.data<char>(), frame.size());
+  else {
+    payload = std::move(frame);
+    have_payload = true;
+  }
+  // Drain every remaining part; exactly one data frame is expected.
+  while (socket.get(zmq::sockopt::rcvmore)) {
+    zmq::message_t part;
+    (void)socket.recv(part, zmq::recv_flags::none);
+    ++frames;
+    if (!have_payload) {
+      payload = std::move(part);
+      have_payload = true;
+    }
+  }
+  const int expected = router ? 2 : 1;
+  if (frames != expected) {
+    r.error = "expected " + std::to_string(expected) + " frame(s), got " + std::to_string(frames);
+    return r;
+  }
+  r.bytes = payload.size();
+  parse(payload.data(), payload.size(), &r.envelope, &r.error);
+  return r;
+}
+
+bool send(zmq::socket_t& socket, const Envelope& envelope, zmq::send_flags flags) {
+  const std::string bytes = serialize(envelope);
+  return socket.send(zmq::buffer(bytes), flags).has_value();
+}
+
+bool send_to(zmq::socket_t& router, const std::string& routing_id, const Envelope& envelope, zmq::send_flags flags) {
+  const std::string bytes = serialize(envelope);
+  if (!router.send(zmq::buffer(routing_id), flags | zmq::send_flags::sndmore)) return false;
+  return router.send(zmq::buffer(bytes), flags).has_value();
+}
+
+void configure(zmq::socket_t& socket, int send_hwm, int recv_hwm) {
+  socket.set(zmq::sockopt::linger, 0);
+  // libzmq drops a connection sending more than this; below it, parse() refuses (and the caller counts and logs)
+  // anything over kMaxMessageBytes, so an oversized message is reported, not silently cut off.
+  socket.set(zmq::sockopt::maxmsgsize, static_cast<int64_t>(4 * kMaxMessageBytes));
+  socket.set(zmq::sockopt::sndhwm, send_hwm);
+  socket.set(zmq::sockopt::rcvhwm, recv_hwm);
+}
+
+}  // namespace es::wire
