@@ -38,6 +38,10 @@ void ActorLoop::choose_action() {
     for (int i = 0; i < box.dim(); ++i) action_[i] = rng_.uniform(box.low[i], box.high[i]);
     return;
   }
+  if (policy_.head() == PolicyHead::kTanhGaussian) {
+    policy_.sample(obs_, rng_, action_);  // a stochastic policy explores by itself
+    return;
+  }
   policy_.act(obs_, action_);
   for (int i = 0; i < box.dim(); ++i) {
     const double noisy = action_[i] + rng_.normal() * exploration_.noise_std * box.half_range[i];

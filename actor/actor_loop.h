@@ -16,7 +16,7 @@
 namespace es {
 
 struct ExplorationConfig {
-  double noise_std = 0.1;      // Gaussian noise std, in units of the action half-range (TD3's expl_noise)
+  double noise_std = 0.1;      // Gaussian noise on a deterministic policy, x action half-range (TD3's expl_noise)
   int64_t start_steps = 25000; // uniform random actions for this many steps of this actor
 };
 

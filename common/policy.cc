@@ -1,5 +1,7 @@
 #include "common/policy.h"
 
+#include <algorithm>
+#include <cmath>
 #include <string>
 
 namespace es {
@@ -12,8 +14,32 @@ nn::MlpSpec deterministic_policy_spec(int obs_dim, int act_dim, const std::vecto
           .output_activation = nn::Activation::kTanh};
 }
 
-Policy::Policy(nn::MlpSpec net, ActionBox box) : net_(std::move(net)), box_(std::move(box)), obs_(obs_dim(), 1) {
-  if (net_.spec().output_dim != box_.dim())
+nn::MlpSpec gaussian_policy_spec(int obs_dim, int act_dim, const std::vector<int>& hidden) {
+  return {.input_dim = obs_dim, .hidden = hidden, .output_dim = 2 * act_dim};
+}
+
+std::vector<int> layer_widths(const nn::MlpSpec& spec) {
+  std::vector<int> widths{spec.input_dim};
+  widths.insert(widths.end(), spec.hidden.begin(), spec.hidden.end());
+  widths.push_back(spec.output_dim);
+  return widths;
+}
+
+nn::MlpSpec policy_spec_from_widths(const std::vector<int>& widths, int act_dim) {
+  if (widths.size() < 2) throw std::invalid_argument("policy: need at least input and output widths");
+  const std::vector<int> hidden(widths.begin() + 1, widths.end() - 1);
+  if (widths.back() == act_dim) return deterministic_policy_spec(widths.front(), act_dim, hidden);
+  if (widths.back() == 2 * act_dim) return gaussian_policy_spec(widths.front(), act_dim, hidden);
+  throw std::invalid_argument("policy: output width " + std::to_string(widths.back()) + " fits neither a " +
+                              std::to_string(act_dim) + "-dimensional deterministic nor a Gaussian head");
+}
+
+Policy::Policy(nn::MlpSpec net, ActionBox box)
+    : net_(std::move(net)),
+      box_(std::move(box)),
+      head_(net_.spec().output_dim == 2 * box_.dim() ? PolicyHead::kTanhGaussian : PolicyHead::kDeterministic),
+      obs_(obs_dim(), 1) {
+  if (net_.spec().output_dim != box_.dim() && head_ != PolicyHead::kTanhGaussian)
     throw std::invalid_argument("policy: network outputs " + std::to_string(net_.spec().output_dim) +
                                 " values for a " + std::to_string(box_.dim()) + "-dimensional action box");
 }
@@ -25,10 +51,27 @@ void Policy::set_params(std::span<const float> params) {
   net_.params() = Eigen::Map<const Vector>(params.data(), static_cast<Eigen::Index>(params.size()));
 }
 
-void Policy::act(std::span<const double> obs, std::span<double> action) {
+const Matrix& Policy::forward(std::span<const double> obs) {
   for (int i = 0; i < obs_dim(); ++i) obs_(i, 0) = static_cast<float>(obs[i]);
-  const Matrix& out = net_.forward(obs_);
-  for (int i = 0; i < act_dim(); ++i) action[i] = box_.mid[i] + box_.half_range[i] * out(i, 0);
+  return net_.forward(obs_);
+}
+
+void Policy::act(std::span<const double> obs, std::span<double> action) {
+  const Matrix& out = forward(obs);
+  for (int i = 0; i < act_dim(); ++i) {
+    const float squashed = head_ == PolicyHead::kDeterministic ? out(i, 0) : std::tanh(out(i, 0));
+    action[i] = box_.mid[i] + box_.half_range[i] * squashed;
+  }
+}
+
+void Policy::sample(std::span<const double> obs, Rng& rng, std::span<double> action) {
+  if (head_ == PolicyHead::kDeterministic) return act(obs, action);
+  const Matrix& out = forward(obs);
+  for (int i = 0; i < act_dim(); ++i) {
+    const float log_std = std::clamp(out(act_dim() + i, 0), kLogStdMin, kLogStdMax);
+    const double u = out(i, 0) + std::exp(log_std) * rng.normal();
+    action[i] = box_.mid[i] + box_.half_range[i] * std::tanh(u);
+  }
 }
 
 }  // namespace es

@@ -3,18 +3,39 @@
 // Its parameters are one flat float array — exactly what the learner publishes and checkpoints.
 
 #include <span>
+#include <vector>
 
 #include "common/action_box.h"
 #include "common/nn/mlp.h"
+#include "common/rng.h"
 
 namespace es {
 
-// A deterministic policy: action = mid + half_range ⊙ tanh(net(obs)) (TD3's max_action·tanh head).
-// Not thread-safe; act() allocates nothing.
+// How the network's output becomes an action. The head follows from the output width, so a policy can be rebuilt
+// from its layer widths alone (as actors do from published weights).
+enum class PolicyHead {
+  kDeterministic,  // act_dim outputs through tanh: action = mid + half_range ⊙ tanh-output (TD3)
+  kTanhGaussian,   // 2·act_dim outputs (mean, log-std): action = mid + half_range ⊙ tanh(mean + std·ε) (SAC)
+};
+
+// The log-std clamp of the tanh-Gaussian head (the SAC reference's bounds).
+constexpr float kLogStdMin = -20.0f;
+constexpr float kLogStdMax = 2.0f;
+
+nn::MlpSpec deterministic_policy_spec(int obs_dim, int act_dim, const std::vector<int>& hidden);
+nn::MlpSpec gaussian_policy_spec(int obs_dim, int act_dim, const std::vector<int>& hidden);
+// input, hidden..., output.
+std::vector<int> layer_widths(const nn::MlpSpec& spec);
+// The spec a policy with these widths has; throws std::invalid_argument unless the output is act_dim or 2·act_dim.
+nn::MlpSpec policy_spec_from_widths(const std::vector<int>& widths, int act_dim);
+
+// Not thread-safe; act() and sample() allocate nothing.
 class Policy {
  public:
   Policy(nn::MlpSpec net, ActionBox box);
 
+  PolicyHead head() const { return head_; }
+  const nn::MlpSpec& spec() const { return net_.spec(); }
   int obs_dim() const { return net_.spec().input_dim; }
   int act_dim() const { return box_.dim(); }
   const ActionBox& box() const { return box_; }
@@ -23,15 +44,18 @@ class Policy {
   // Throws std::invalid_argument when the size differs from num_params().
   void set_params(std::span<const float> params);
 
+  // The deterministic action (evaluation): the tanh output, or tanh of the Gaussian mean.
   void act(std::span<const double> obs, std::span<double> action);
+  // An exploratory draw from a tanh-Gaussian head; a deterministic head returns act() (its noise is the actor's).
+  void sample(std::span<const double> obs, Rng& rng, std::span<double> action);
 
  private:
+  const Matrix& forward(std::span<const double> obs);
+
   nn::Mlp net_;
   ActionBox box_;
+  PolicyHead head_;
   Matrix obs_;
 };
-
-// The actor network spec every agent in es-rl uses for a deterministic head: tanh on the output.
-nn::MlpSpec deterministic_policy_spec(int obs_dim, int act_dim, const std::vector<int>& hidden);
 
 }  // namespace es
