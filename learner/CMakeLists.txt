@@ -1,5 +1,6 @@
 add_library(es_learner STATIC
   agent_factory.cc
+  critic_ensemble.cc
   es_target.cc
   evaluator.cc
   td3.cc

@@ -9,7 +9,7 @@
 #include "common/nn/adam.h"
 #include "common/rng.h"
 #include "learner/agent.h"
-#include "learner/es_target.h"
+#include "learner/critic_ensemble.h"
 
 namespace es {
 
@@ -38,26 +38,18 @@ class Td3 final : public Agent {
   void load(BinaryReader& r) override;
 
  private:
-  void resize_workspace(Eigen::Index batch);
-  float update_critics(const TransitionBatch& batch, UpdateStats* stats);
-  float update_actor(const TransitionBatch& batch);
+  // The box action of the tanh output `pre` (act x B), written into *action.
+  void to_box(const Matrix& pre, Matrix* action) const;
 
-  int obs_dim_;
   ActionBox box_;
   Td3Config config_;
   Rng rng_;
   int64_t updates_ = 0;
-
   nn::Mlp actor_, actor_target_;
-  std::vector<nn::Mlp> critics_, critic_targets_;
   nn::Adam actor_opt_;
-  std::vector<nn::Adam> critic_opts_;
-
-  // Workspace, sized once per batch size: the hot loop allocates nothing.
-  Matrix state_action_;  // (obs + act) x B: [s'; a'] for targets, then [s; a] for critics, then [s; π(s)]
-  Matrix q_next_;        // K x B
-  Matrix next_value_, target_, grad_q_;  // 1 x B
-  Matrix grad_action_;   // act x B
+  CriticEnsemble critics_;
+  // Workspace, sized once per batch size.
+  Matrix action_, next_value_, target_, grad_action_;
 };
 
 }  // namespace es

@@ -1,17 +1,15 @@
 #include "learner/trainer.h"
 
 #include <chrono>
-#include <filesystem>
-#include <sstream>
 
 #include "common/progress.h"
 #include "learner/agent_factory.h"
+#include "learner/checkpoint.h"
 
 namespace es {
 namespace {
 
-constexpr char kCheckpointMagic[] = "ESTRAIN";
-constexpr uint32_t kCheckpointVersion = 1;
+constexpr CheckpointFormat kCheckpoint{"ESTRAIN", 1};
 
 env::EnvOptions env_options(const TrainConfig& c) {
   return {.model_dir = c.model_dir, .contact_forces = c.contact_forces};
@@ -92,32 +90,24 @@ void Trainer::run(const std::atomic<bool>& stop) {
   else log_->info("done: {} steps, {} updates, last eval {:.1f}", actor_->steps(), agent_->updates(), last_eval_);
 }
 
-// Checkpoint payload: env id | env steps | wall time | agent | replay | actor (counters and Rng).
+// es-train's checkpoint parts: agent | replay | actor (counters and Rng).
 void Trainer::save_checkpoint() {
-  std::ostringstream payload;
-  BinaryWriter w(payload);
-  w.string(config_.env);
-  w.string(config_.algo);
-  w.pod<double>(metrics_ ? metrics_->wall_s() : wall_offset_s_);
-  agent_->save(w);
-  replay_.save(w);
-  actor_->save(w);
-  write_framed_file(run_.checkpoint("latest.ckpt"), kCheckpointMagic, kCheckpointVersion, payload.str());
+  write_checkpoint(run_.checkpoint("latest.ckpt"), kCheckpoint, config_, metrics_ ? metrics_->wall_s() : wall_offset_s_,
+                   [&](BinaryWriter& w) {
+                     agent_->save(w);
+                     replay_.save(w);
+                     actor_->save(w);
+                   });
   log_->debug("checkpoint written at {} steps", actor_->steps());
 }
 
 void Trainer::load_checkpoint() {
   const std::string path = run_.checkpoint("latest.ckpt");
-  std::istringstream payload(read_framed_file(path, kCheckpointMagic, kCheckpointVersion));
-  BinaryReader r(payload, path);
-  const std::string env = r.string("env id");
-  const std::string algo = r.string("algo");
-  if (env != config_.env || algo != config_.algo)
-    r.fail("checkpoint is " + algo + " on " + env + ", this run is " + config_.algo + " on " + config_.env);
-  wall_offset_s_ = r.pod<double>("wall time");
-  agent_->load(r);
-  replay_.load(r);
-  actor_->load(r);
+  wall_offset_s_ = read_checkpoint(path, kCheckpoint, config_, [&](BinaryReader& r) {
+    agent_->load(r);
+    replay_.load(r);
+    actor_->load(r);
+  });
   log_->info("resumed from {} at {} steps, {} updates", path, actor_->steps(), agent_->updates());
 }
 

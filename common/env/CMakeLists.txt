@@ -2,6 +2,12 @@ add_library(es_env STATIC
   env.cc
   mujoco_env.cc
   hopper.cc
+  walker2d.cc
+  half_cheetah.cc
+  ant.cc
+  humanoid_base.cc
+  humanoid.cc
+  humanoid_standup.cc
 )
 target_link_libraries(es_env PUBLIC es_common mujoco::mujoco)
 

@@ -2,7 +2,12 @@
 
 #include <stdexcept>
 
+#include "common/env/ant.h"
+#include "common/env/half_cheetah.h"
 #include "common/env/hopper.h"
+#include "common/env/humanoid.h"
+#include "common/env/humanoid_standup.h"
+#include "common/env/walker2d.h"
 
 namespace es::env {
 namespace {
@@ -14,16 +19,33 @@ std::unique_ptr<Env> make(const std::string& id, const EnvOptions& options) {
   return std::make_unique<Task>(id, options);
 }
 
+std::unique_ptr<Env> make_humanoid_v3(const std::string& id, const EnvOptions& options) {
+  return std::make_unique<Humanoid>(id, options, Humanoid::HeightBounds::kExclusive);
+}
+
 struct Registration {
   const char* id;
   Factory factory;
 };
 
-// Gym's v3 and v4 Hopper keep v2's dynamics, reward and defaults, so all three names build the same task.
+// Several Gym versions of one task share a class where their dynamics, reward and defaults agree: v3 and v4 of
+// Hopper, Walker2d and HalfCheetah, and v3 of Ant and Humanoid. Ant-v4 and Humanoid-v4 change the observation or
+// the reward, and HumanoidStandup has no v3, so those ids are unknown here.
 constexpr Registration kRegistry[] = {
     {"Hopper-v2", make<Hopper>},
     {"Hopper-v3", make<Hopper>},
     {"Hopper-v4", make<Hopper>},
+    {"Walker2d-v2", make<Walker2d>},
+    {"Walker2d-v3", make<Walker2d>},
+    {"Walker2d-v4", make<Walker2d>},
+    {"HalfCheetah-v2", make<HalfCheetah>},
+    {"HalfCheetah-v3", make<HalfCheetah>},
+    {"HalfCheetah-v4", make<HalfCheetah>},
+    {"Ant-v2", make<Ant>},
+    {"Ant-v3", make<Ant>},
+    {"Humanoid-v2", make<Humanoid>},
+    {"Humanoid-v3", make_humanoid_v3},
+    {"HumanoidStandup-v2", make<HumanoidStandup>},
 };
 
 }  // namespace

@@ -1,8 +1,9 @@
 #include "common/env/hopper.h"
 
-#include <algorithm>
 #include <cmath>
 #include <utility>
+
+#include "common/env/task_terms.h"
 
 namespace es::env {
 namespace {
@@ -38,19 +39,16 @@ bool Hopper::healthy() const {
   return d->qpos[1] > kHealthyHeight && std::abs(d->qpos[2]) < kHealthyAngle;
 }
 
-void Hopper::before_step() { x_before_ = data()->qpos[0]; }
+double Hopper::progress_x() const { return data()->qpos[0]; }
 
 double Hopper::reward(std::span<const double> action) const {
-  const double forward = (data()->qpos[0] - x_before_) / spec().dt;
-  double control = 0.0;
-  for (double a : action) control += a * a;
-  return forward + kAliveBonus - kControlCost * control;
+  return forward_velocity() + kAliveBonus - kControlCost * sum_of_squares(action);
 }
 
 void Hopper::write_observation(std::span<double> obs) const {
-  const mjData* d = data();
-  for (int i = 0; i < 5; ++i) obs[i] = d->qpos[i + 1];
-  for (int i = 0; i < 6; ++i) obs[5 + i] = std::clamp(d->qvel[i], -kVelocityClip, kVelocityClip);
+  ObsWriter w(obs);
+  w.put(data()->qpos + 1, 5);
+  w.put_clipped(data()->qvel, 6, kVelocityClip);
 }
 
 }  // namespace es::env

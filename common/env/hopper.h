@@ -16,14 +16,11 @@ class Hopper final : public MujocoEnv {
   bool healthy() const override;
 
  protected:
-  void before_step() override;
+  double progress_x() const override;  // rootx
   // Forward velocity + 1 alive bonus (paid on the terminal step too) − 1e-3·Σa² on the unclipped action.
   double reward(std::span<const double> action) const override;
   // qpos[1:6] (height, torso angle, thigh, leg, foot angles) ‖ clip(qvel, −10, 10).
   void write_observation(std::span<double> obs) const override;
-
- private:
-  double x_before_ = 0.0;
 };
 
 }  // namespace es::env

@@ -110,6 +110,10 @@ MujocoEnv::MujocoEnv(std::string id, const TaskConfig& config, const EnvOptions&
                              std::to_string(config.nq) + " nv=" + std::to_string(config.nv) +
                              " nu=" + std::to_string(config.nu));
   }
+  if (config.nbody != 0 && m->nbody != config.nbody) {
+    throw std::runtime_error(id + ": model '" + path + "' has nbody=" + std::to_string(m->nbody) +
+                             ", the task needs nbody=" + std::to_string(config.nbody) + " (it observes every body)");
+  }
   data_.reset(mj_makeData(m));
   if (!data_) throw std::runtime_error(id + ": mj_makeData failed for '" + path + "'");
 
@@ -170,7 +174,7 @@ StepResult MujocoEnv::step(std::span<const double> action, std::span<double> obs
   const mjModel* m = model_.get();
   mjData* d = data_.get();
   std::copy(action.begin(), action.end(), d->ctrl);
-  before_step();
+  x_before_ = progress_x();
   // Inactive until the step completes, so an exception thrown by MuJoCo mid-step forces a reset.
   episode_active_ = false;
   clear_bad_state_warnings(d);

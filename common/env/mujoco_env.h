@@ -18,6 +18,7 @@ enum class VelocityNoise { kUniform, kNormal };  // qvel noise: U(±scale) or sc
 struct TaskConfig {
   std::string model_file;  // file name looked up in the model dir, e.g. "hopper.xml"
   int nq = 0, nv = 0, nu = 0;
+  int nbody = 0;  // checked only when set: by tasks whose observation has a slice per body (Ant, Humanoid)
   int obs_dim = 0;
   int frame_skip = 1;
   int max_episode_steps = 1000;
@@ -56,8 +57,11 @@ class MujocoEnv : public Env {
   double reset_noise_scale() const { return reset_noise_scale_; }
 
  protected:
-  // Called before the frame_skip substeps, e.g. to remember the x position the velocity reward needs.
-  virtual void before_step() {}
+  // The x coordinate whose rate of change is the forward-velocity reward, read from data() as it stands (for body
+  // positions that is Gym's lagged value). step() samples it before the substeps.
+  virtual double progress_x() const { return 0.0; }
+  // (progress_x() now − progress_x() before the substeps) / dt, for use in reward().
+  double forward_velocity() const { return (progress_x() - x_before_) / spec_.dt; }
   // Called after the substeps, on the state exactly as mj_step left it (no extra mj_forward, as in Gym).
   virtual double reward(std::span<const double> action) const = 0;
   virtual void write_observation(std::span<double> obs) const = 0;
@@ -78,6 +82,7 @@ class MujocoEnv : public Env {
   double reset_noise_scale_;
   VelocityNoise velocity_noise_;
   bool contact_forces_;
+  double x_before_ = 0.0;
   int elapsed_steps_ = 0;
   bool episode_active_ = false;
 };

@@ -26,8 +26,9 @@ Adam::Adam(int n, AdamConfig config) : config_(config) {
 
 void Adam::step(Eigen::Ref<Vector> params, const Eigen::Ref<const Vector>& grads) {
   if (params.size() != m_.size() || grads.size() != m_.size()) {
-    throw std::invalid_argument("Adam::step: expected " + std::to_string(m_.size()) + " parameters and gradients, got " +
-                                std::to_string(params.size()) + " and " + std::to_string(grads.size()));
+    throw std::invalid_argument("Adam::step: expected " + std::to_string(m_.size()) +
+                                " parameters and gradients, got " + std::to_string(params.size()) + " and " +
+                                std::to_string(grads.size()));
   }
   ++steps_;
   // Bias corrections in double: β2ᵗ stays near 1 for thousands of steps, where float would lose most digits.

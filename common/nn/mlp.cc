@@ -112,7 +112,9 @@ void Mlp::init_default(Rng& rng) {
     const double bound = 1.0 / std::sqrt(static_cast<double>(layer.in));
     // W and b are adjacent in params(), so one pass in buffer order covers both.
     const Eigen::Index end = layer.bias_offset + layer.out;
-    for (Eigen::Index i = layer.weight_offset; i < end; ++i) params_[i] = static_cast<float>(rng.uniform(-bound, bound));
+    for (Eigen::Index i = layer.weight_offset; i < end; ++i) {
+      params_[i] = static_cast<float>(rng.uniform(-bound, bound));
+    }
   }
 }
 

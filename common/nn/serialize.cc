@@ -23,7 +23,9 @@ struct Stored {
 
 Activation read_activation(detail::ChecksummedReader& r, const char* what) {
   const auto code = r.field<uint32_t>(what);
-  if (code > static_cast<uint32_t>(Activation::kTanh)) r.fail(std::string("unknown ") + what + " code " + std::to_string(code));
+  if (code > static_cast<uint32_t>(Activation::kTanh)) {
+    r.fail(std::string("unknown ") + what + " code " + std::to_string(code));
+  }
   return static_cast<Activation>(code);
 }
 

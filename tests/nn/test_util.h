@@ -1,8 +1,10 @@
 #pragma once
 // Helpers shared by the es::nn tests: random data and central-difference gradient checks done in double.
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -39,8 +41,9 @@ struct GradCheckResult {
 
 // Checks analytic[i] against (f(v[i] + eps) - f(v[i] - eps)) / (2 eps) for each index i, perturbing v in place
 // and restoring it. The denominator is the step float arithmetic actually took.
-inline GradCheckResult check_gradient(float* v, const Eigen::VectorXd& analytic, const std::vector<Eigen::Index>& indices,
-                                      const std::function<double()>& f, const GradCheck& opt) {
+inline GradCheckResult check_gradient(float* v, const Eigen::VectorXd& analytic,
+                                      const std::vector<Eigen::Index>& indices, const std::function<double()>& f,
+                                      const GradCheck& opt) {
   GradCheckResult result;
   const double f0 = opt.kink_tol >= 0.0 ? f() : 0.0;
   for (Eigen::Index i : indices) {

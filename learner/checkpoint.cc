@@ -1,0 +1,31 @@
+#include "learner/checkpoint.h"
+
+#include <sstream>
+
+namespace es {
+
+void write_checkpoint(const std::string& path, const CheckpointFormat& format, const TrainConfig& config,
+                      double wall_s, const std::function<void(BinaryWriter&)>& write_parts) {
+  std::ostringstream payload;
+  BinaryWriter w(payload);
+  w.string(config.env);
+  w.string(config.algo);
+  w.pod<double>(wall_s);
+  write_parts(w);
+  write_framed_file(path, format.magic, format.version, payload.str());
+}
+
+double read_checkpoint(const std::string& path, const CheckpointFormat& format, const TrainConfig& config,
+                       const std::function<void(BinaryReader&)>& read_parts) {
+  std::istringstream payload(read_framed_file(path, format.magic, format.version));
+  BinaryReader r(payload, path);
+  const std::string env = r.string("env id");
+  const std::string algo = r.string("algo");
+  if (env != config.env || algo != config.algo)
+    r.fail("checkpoint is " + algo + " on " + env + ", this run is " + config.algo + " on " + config.env);
+  const double wall_s = r.pod<double>("wall time");
+  read_parts(r);
+  return wall_s;
+}
+
+}  // namespace es

@@ -1,0 +1,30 @@
+#pragma once
+// checkpoints/latest.ckpt of a run, as es-train and es-learner write it: one framed file (common/binary_io.h)
+// whose payload opens with the run's identity (env id, algorithm) and its wall time so far, followed by the parts
+// the mode owns (es-train: agent, replay and actor; es-learner: agent and fleet counters). Each mode has a magic
+// of its own, so neither resumes the other's checkpoint, and a checkpoint of another env or algorithm is refused
+// naming both.
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <string_view>
+
+#include "common/binary_io.h"
+#include "learner/train_config.h"
+
+namespace es {
+
+struct CheckpointFormat {
+  std::string_view magic;  // 8 bytes at most
+  uint32_t version;
+};
+
+void write_checkpoint(const std::string& path, const CheckpointFormat& format, const TrainConfig& config,
+                      double wall_s, const std::function<void(BinaryWriter&)>& write_parts);
+// Checks the identity against config, hands the parts to read_parts and returns the saved wall time. Throws
+// std::runtime_error naming the path and the problem.
+double read_checkpoint(const std::string& path, const CheckpointFormat& format, const TrainConfig& config,
+                       const std::function<void(BinaryReader&)>& read_parts);
+
+}  // namespace es

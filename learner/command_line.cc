@@ -1,0 +1,65 @@
+#include "learner/command_line.h"
+
+#include <algorithm>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <vector>
+
+namespace es {
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+void on_signal(int) { g_stop.store(true); }
+
+}  // namespace
+
+void print_error(const std::string& program, const std::string& what) {
+  std::string line(what);
+  std::replace(line.begin(), line.end(), '\n', ' ');
+  std::fprintf(stderr, "%s: error: %s\n", program.c_str(), line.c_str());
+}
+
+std::optional<int> parse_command_line(CLI::App& app, TrainConfig& config, int argc, char** argv,
+                                      const std::string& program) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  for (size_t i = 0; i + 1 < args.size(); ++i)
+    if (args[i] == "--resume") {
+      const std::string config_file = args[i + 1] + "/config.toml";
+      if (!std::filesystem::exists(config_file)) {
+        print_error(program, "--resume " + args[i + 1] + ": no run there (no config.toml)");
+        return 2;
+      }
+      args.insert(args.begin(), {"--config", config_file});
+      break;
+    }
+  std::reverse(args.begin(), args.end());  // CLI11 takes the vector form in reverse order
+  try {
+    app.parse(args);
+    finalize(config);
+    env::make_env(config.env, {.model_dir = config.model_dir, .contact_forces = config.contact_forces});
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    print_error(program, e.what());
+    return 2;
+  }
+  return std::nullopt;
+}
+
+void write_config(const RunDir& run, const CLI::App& app) {
+  std::ofstream out(run.file("config.toml"));
+  out << app.config_to_str(/*default_also=*/true, /*write_description=*/false);
+}
+
+const std::atomic<bool>& stop_on_signals() {
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  return g_stop;
+}
+
+}  // namespace es

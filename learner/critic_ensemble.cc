@@ -1,0 +1,110 @@
+#include "learner/critic_ensemble.h"
+
+#include <stdexcept>
+#include <string>
+
+#include "common/nn/loss.h"
+
+namespace es {
+
+void save_params(BinaryWriter& w, const nn::Mlp& net) {
+  w.pod<int64_t>(net.num_params());
+  w.bytes(net.params().data(), sizeof(float) * static_cast<size_t>(net.num_params()));
+}
+
+void load_params(BinaryReader& r, nn::Mlp& net, const char* what) {
+  const auto n = r.pod<int64_t>(what);
+  if (n != net.num_params())
+    r.fail(std::string(what) + " has " + std::to_string(n) + " parameters, this agent's has " +
+           std::to_string(net.num_params()) + " (different env or --hidden?)");
+  r.bytes(net.params().data(), sizeof(float) * static_cast<size_t>(n), what);
+}
+
+CriticEnsemble::CriticEnsemble(int obs_dim, int act_dim, int critics, const std::vector<int>& hidden, float lr,
+                               Rng& init_rng)
+    : obs_dim_(obs_dim) {
+  if (critics < 2) throw std::invalid_argument("critic ensemble: --critics must be at least 2");
+  const nn::MlpSpec spec{.input_dim = obs_dim + act_dim, .hidden = hidden, .output_dim = 1};
+  for (int k = 0; k < critics; ++k) {
+    critics_.emplace_back(spec);
+    critics_.back().init_default(init_rng);
+    targets_.push_back(critics_.back());
+    optimizers_.emplace_back(critics_.back().num_params(), nn::AdamConfig{.lr = lr});
+  }
+}
+
+void CriticEnsemble::stage(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action) {
+  state_action_.resize(obs_dim_ + action.rows(), obs.cols());  // no-op at a fixed batch size
+  state_action_.topRows(obs_dim_) = obs;
+  state_action_.bottomRows(action.rows()) = action;
+}
+
+float CriticEnsemble::next_value(const Eigen::Ref<const Matrix>& next_obs, const Eigen::Ref<const Matrix>& next_action,
+                                 const EsConfig& es, std::span<const int> subset, Matrix* next_value) {
+  stage(next_obs, next_action);
+  q_next_.resize(size(), next_obs.cols());
+  next_value->resize(1, next_obs.cols());
+  for (int k = 0; k < size(); ++k) q_next_.row(k) = targets_[k].forward(state_action_);
+  const float disagreement = penalized_next_value(q_next_, es, *next_value);
+  if (subset.empty()) return disagreement;
+  q_subset_.resize(static_cast<Eigen::Index>(subset.size()), next_obs.cols());
+  for (size_t i = 0; i < subset.size(); ++i) q_subset_.row(static_cast<Eigen::Index>(i)) = q_next_.row(subset[i]);
+  penalized_next_value(q_subset_, es, *next_value);
+  return disagreement;
+}
+
+float CriticEnsemble::regress(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action,
+                              const Eigen::Ref<const Matrix>& target, float* q_mean) {
+  stage(obs, action);
+  grad_q_.resize(1, obs.cols());
+  float loss = 0.0f;
+  double q_sum = 0.0;
+  for (int k = 0; k < size(); ++k) {
+    const Matrix& q = critics_[k].forward(state_action_);
+    q_sum += q.sum();
+    loss += nn::mse_loss(q, target, grad_q_);
+    critics_[k].backward(grad_q_);
+    optimizers_[k].step(critics_[k].params(), critics_[k].grads());
+  }
+  *q_mean = static_cast<float>(q_sum / static_cast<double>(size() * obs.cols()));
+  return loss;
+}
+
+float CriticEnsemble::mean_q_action_gradient(const Eigen::Ref<const Matrix>& obs,
+                                             const Eigen::Ref<const Matrix>& action, Matrix* grad_action) {
+  stage(obs, action);
+  grad_q_.setConstant(1, obs.cols(), 1.0f / static_cast<float>(size()));
+  grad_action->setZero(action.rows(), action.cols());
+  double q_sum = 0.0;
+  for (int k = 0; k < size(); ++k) {
+    q_sum += critics_[k].forward(state_action_).sum();
+    *grad_action += critics_[k].backward(grad_q_, /*want_param_grads=*/false).bottomRows(action.rows());
+  }
+  return static_cast<float>(q_sum / static_cast<double>(size() * obs.cols()));
+}
+
+void CriticEnsemble::update_targets(float tau) {
+  for (int k = 0; k < size(); ++k) nn::polyak_update(targets_[k].params(), critics_[k].params(), tau);
+}
+
+void CriticEnsemble::save(BinaryWriter& w) const {
+  w.pod<int32_t>(size());
+  for (int k = 0; k < size(); ++k) {
+    save_params(w, critics_[k]);
+    save_params(w, targets_[k]);
+    optimizers_[k].save(w.stream());
+  }
+}
+
+void CriticEnsemble::load(BinaryReader& r) {
+  const auto k = r.pod<int32_t>("critic count");
+  if (k != size())
+    r.fail("checkpoint has " + std::to_string(k) + " critics, --critics is " + std::to_string(size()));
+  for (int i = 0; i < k; ++i) {
+    load_params(r, critics_[i], "critic");
+    load_params(r, targets_[i], "critic target");
+    optimizers_[i].load(r.stream());
+  }
+}
+
+}  // namespace es

@@ -1,0 +1,39 @@
+#pragma once
+// Everything es-replay keeps across a restart, as one value: the stored transitions, the rate limiter's counters,
+// what it knows of each actor and its running totals. A snapshot (replay/snapshot.h) is exactly this, so the
+// server's other state (sockets, handshakes, held inserts, queued requests) is by construction never saved.
+
+#include <cstdint>
+#include <string>
+
+#include "replay/actor_table.h"
+#include "replay/rate_limiter.h"
+#include "replay/refusals.h"
+#include "replay/ring_buffer.h"
+
+namespace es {
+
+// What a state is made for: a snapshot of another shape is refused.
+struct ReplayShape {
+  std::string env_id;
+  int obs_dim = 0;
+  int act_dim = 0;
+  int64_t capacity = 0;
+  RateLimiterConfig limiter;
+};
+
+struct ReplayState {
+  explicit ReplayState(const ReplayShape& shape)
+      : env_id(shape.env_id), buffer(shape.obs_dim, shape.act_dim, shape.capacity), limiter(shape.limiter) {}
+
+  std::string env_id;
+  RingBuffer buffer;  // inserted = buffer.total_added()
+  RateLimiter limiter;
+  ActorTable actors;
+  RefusalCounts refusals;
+  uint64_t sampled = 0;        // transitions ever sampled
+  double insert_wait_s = 0;    // wall-clock seconds during which at least one insert was held by the limiter
+  double sample_wait_s = 0;    // wall-clock seconds during which at least one sample request was held
+};
+
+}  // namespace es

@@ -1,0 +1,23 @@
+#pragma once
+// The replay snapshot: a ReplayState in one common/binary_io frame (magic "ESREPLAY", format kSnapshotVersion),
+// written atomically (tmp file, fsync, rename), so a crash mid-write leaves the previous snapshot intact. The
+// payload layout is in docs/protocol.md. Reading builds a whole new state or throws: a torn, corrupt or foreign
+// file is never half-loaded.
+
+#include <cstdint>
+#include <string>
+
+#include "replay/replay_state.h"
+
+namespace es {
+
+constexpr uint32_t kSnapshotVersion = 1;
+
+// Throws std::runtime_error naming the path when the file cannot be written.
+void write_snapshot(const std::string& path, const ReplayState& state);
+// A new state of this shape holding the snapshot at path. Throws std::runtime_error naming the path and the
+// problem: missing, not a replay snapshot, another format version, truncated, checksum mismatch, another env or
+// dimensions, more transitions than shape.capacity, or bytes left over.
+ReplayState read_snapshot(const std::string& path, const ReplayShape& shape);
+
+}  // namespace es

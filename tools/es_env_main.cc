@@ -1,0 +1,161 @@
+// es-env: roll one episode of a task out from reset and print every step as CSV, so the C++ tasks can be checked
+// step by step against another implementation (Gym) fed the same actions.
+
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "common/env/env.h"
+#include "common/rng.h"
+
+namespace {
+
+// Errors are reported on one line (MuJoCo's parser messages span several).
+void print_error(const std::string& what) {
+  std::string line(what);
+  std::replace(line.begin(), line.end(), '\n', ' ');
+  std::fprintf(stderr, "es-env: error: %s\n", line.c_str());
+}
+
+// One line's values; commas count as whitespace, so "0.1, -0.2 0.3" is three values.
+std::vector<double> parse_action(std::string line, const std::string& where, int act_dim) {
+  std::replace(line.begin(), line.end(), ',', ' ');
+  std::vector<double> values;
+  const char* p = line.c_str();
+  while (true) {
+    while (std::isspace(static_cast<unsigned char>(*p))) ++p;
+    if (*p == '\0') break;
+    const char* start = p;
+    while (*p != '\0' && !std::isspace(static_cast<unsigned char>(*p))) ++p;
+    const std::string token(start, p);
+    char* end = nullptr;
+    const double v = std::strtod(token.c_str(), &end);
+    if (end == token.c_str() || *end != '\0') throw std::runtime_error(where + ": '" + token + "' is not a number");
+    if (!std::isfinite(v)) {
+      throw std::runtime_error(where + ": value " + std::to_string(values.size() + 1) + " ('" + token +
+                               "') is NaN or infinite; actions must be finite");
+    }
+    values.push_back(v);
+  }
+  if (values.size() != static_cast<size_t>(act_dim)) {
+    throw std::runtime_error(where + ": expected " + std::to_string(act_dim) + " action values, found " +
+                             std::to_string(values.size()));
+  }
+  return values;
+}
+
+// The whole file is checked before anything is printed, so a bad line never leaves a partial table on stdout.
+// Blank lines are skipped; line numbers count them.
+std::vector<std::vector<double>> read_actions(const std::string& path, int act_dim) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot open action file '" + path + "'");
+  std::vector<std::vector<double>> actions;
+  std::string line;
+  for (int number = 1; std::getline(in, line); ++number) {
+    if (std::all_of(line.begin(), line.end(), [](unsigned char c) { return std::isspace(c); })) continue;
+    actions.push_back(parse_action(line, path + ":" + std::to_string(number), act_dim));
+  }
+  if (in.bad()) throw std::runtime_error("cannot read action file '" + path + "'");
+  return actions;
+}
+
+// n actions (at most an episode's worth) uniform in the action box. They come from a stream of the seed other than
+// the one the reset draws from, so --random and --actions runs of one seed start from the same state.
+std::vector<std::vector<double>> random_actions(const es::env::EnvSpec& spec, uint64_t seed, int n) {
+  for (int i = 0; i < spec.act_dim; ++i) {
+    if (!std::isfinite(spec.action_low[i]) || !std::isfinite(spec.action_high[i])) {
+      throw std::runtime_error(spec.id + ": --random needs a bounded action box; actuator " + std::to_string(i) +
+                               " has no ctrlrange");
+    }
+  }
+  es::Rng rng = es::Rng::derive(seed, /*stream=*/1);
+  std::vector<std::vector<double>> actions(std::min(n, spec.max_episode_steps), std::vector<double>(spec.act_dim));
+  for (auto& a : actions) {
+    for (int i = 0; i < spec.act_dim; ++i) a[i] = rng.uniform(spec.action_low[i], spec.action_high[i]);
+  }
+  return actions;
+}
+
+// %.17g round-trips every double exactly.
+void print_row(int step, const std::vector<double>& obs, const es::env::StepResult& r) {
+  std::printf("%d", step);
+  for (double v : obs) std::printf(",%.17g", v);
+  std::printf(",%.17g,%d,%d\n", r.reward, r.terminated ? 1 : 0, r.truncated ? 1 : 0);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string env_id, actions_path, model_dir;
+  uint64_t seed = 0;
+  std::optional<int> random_steps;
+  std::optional<double> reset_noise;
+  bool contact_forces = false;
+
+  CLI::App app{"es-env: roll out one episode from reset and print it as CSV: step,obs_0..obs_{n-1},reward,"
+               "terminated,truncated. Row 0 is the reset observation."};
+  app.add_option("--env", env_id, "Gym id, e.g. Hopper-v2")->required();
+  app.add_option("--seed", seed, "Seeds the reset noise (Rng(seed)) and --random's actions")->capture_default_str();
+  auto* actions_opt = app.add_option("--actions", actions_path,
+                                     "File with one action per line, values separated by whitespace or commas");
+  auto* random_opt =
+      app.add_option("--random", random_steps, "Take N actions uniform in the action box instead of --actions")
+          ->check(CLI::NonNegativeNumber);
+  actions_opt->excludes(random_opt);
+  app.add_option("--reset-noise", reset_noise, "Reset noise scale (default: the task's); 0 starts exactly at qpos0")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--model-dir", model_dir, "Directory with the MJCF models (default: $ES_MODEL_DIR, else built in)");
+  app.add_flag("--contact-forces", contact_forces,
+               "Run mj_rnePostConstraint after each step so cfrc_ext is filled (MuJoCo 1.50 / Gym v4 semantics)");
+
+  std::unique_ptr<es::env::Env> env;
+  std::vector<std::vector<double>> actions;
+  try {
+    app.parse(argc, argv);
+    if (actions_path.empty() && !random_steps) throw std::runtime_error("give --actions FILE or --random N");
+    es::env::EnvOptions options;
+    options.model_dir = model_dir;
+    options.reset_noise_scale = reset_noise.value_or(-1.0);
+    options.contact_forces = contact_forces;
+    env = es::env::make_env(env_id, options);
+    actions = random_steps ? random_actions(env->spec(), seed, *random_steps)
+                           : read_actions(actions_path, env->spec().act_dim);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    print_error(e.what());
+    return 2;
+  }
+
+  try {
+    const es::env::EnvSpec& spec = env->spec();
+    std::printf("step");
+    for (int i = 0; i < spec.obs_dim; ++i) std::printf(",obs_%d", i);
+    std::printf(",reward,terminated,truncated\n");
+
+    std::vector<double> obs(spec.obs_dim);
+    es::Rng rng(seed);
+    env->reset(rng, obs);
+    print_row(0, obs, {});
+    for (size_t t = 0; t < actions.size(); ++t) {
+      const es::env::StepResult r = env->step(actions[t], obs);
+      print_row(static_cast<int>(t + 1), obs, r);
+      if (r.terminated || r.truncated) break;
+    }
+    if (std::fflush(stdout) != 0) throw std::runtime_error("cannot write the table to stdout");
+    return 0;
+  } catch (const std::exception& e) {
+    std::fflush(stdout);
+    print_error(e.what());
+    return 1;
+  }
+}
