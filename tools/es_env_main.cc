@@ -104,15 +104,16 @@ int main(int argc, char** argv) {
   CLI::App app{"es-env: roll out one episode from reset and print it as CSV: step,obs_0..obs_{n-1},reward,"
                "terminated,truncated. Row 0 is the reset observation."};
   app.add_option("--env", env_id, "Gym id, e.g. Hopper-v2")->required();
-  app.add_option("--seed", seed, "Seeds the reset noise (Rng(seed)) and --random's actions")->capture_default_str();
+  app.add_option("--seed", seed, "Seeds the reset noise (Rng(seed)) and --random's actions")
+      ->capture_default_str()
+      // CLI11 would wrap a negative value around to a huge unsigned one.
+      ->check([](const std::string& s) { return s.find('-') == std::string::npos ? "" : "must not be negative"; });
   auto* actions_opt = app.add_option("--actions", actions_path,
                                      "File with one action per line, values separated by whitespace or commas");
   auto* random_opt =
-      app.add_option("--random", random_steps, "Take N actions uniform in the action box instead of --actions")
-          ->check(CLI::NonNegativeNumber);
+      app.add_option("--random", random_steps, "Take N actions uniform in the action box instead of --actions");
   actions_opt->excludes(random_opt);
-  app.add_option("--reset-noise", reset_noise, "Reset noise scale (default: the task's); 0 starts exactly at qpos0")
-      ->check(CLI::NonNegativeNumber);
+  app.add_option("--reset-noise", reset_noise, "Reset noise scale (default: the task's); 0 starts exactly at qpos0");
   app.add_option("--model-dir", model_dir, "Directory with the MJCF models (default: $ES_MODEL_DIR, else built in)");
   app.add_flag("--contact-forces", contact_forces,
                "Run mj_rnePostConstraint after each step so cfrc_ext is filled (MuJoCo 1.50 / Gym v4 semantics)");
@@ -122,6 +123,10 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
     if (actions_path.empty() && !random_steps) throw std::runtime_error("give --actions FILE or --random N");
+    if (random_steps && *random_steps < 0) throw std::runtime_error("--random must be 0 or more");
+    if (reset_noise && !(*reset_noise >= 0 && std::isfinite(*reset_noise))) {
+      throw std::runtime_error("--reset-noise must be a finite number, 0 or more");
+    }
     es::env::EnvOptions options;
     options.model_dir = model_dir;
     options.reset_noise_scale = reset_noise.value_or(-1.0);

@@ -7,6 +7,8 @@
 #include <limits>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "common/env/env.h"
 #include "tests/env/test_util.h"
@@ -67,39 +69,74 @@ class ScopedEnvVar {
 
 TEST(EnvRegistry, KnownEnvsAllBuild) {
   const std::vector<std::string> ids = known_envs();
-  EXPECT_EQ(ids, (std::vector<std::string>{"Hopper-v2", "Hopper-v3", "Hopper-v4"}));
+  EXPECT_EQ(ids, (std::vector<std::string>{"Hopper-v2", "Hopper-v3", "Hopper-v4", "Walker2d-v2", "Walker2d-v3",
+                                           "Walker2d-v4", "HalfCheetah-v2", "HalfCheetah-v3", "HalfCheetah-v4",
+                                           "Ant-v2", "Ant-v3", "Humanoid-v2", "Humanoid-v3",
+                                           "HumanoidStandup-v2"}));
   for (const std::string& id : ids) {
     auto env = make_env(id);
     EXPECT_EQ(env->spec().id, id);
-    EXPECT_EQ(env->spec().obs_dim, 11);
-    EXPECT_EQ(env->spec().act_dim, 3);
   }
 }
 
+// Later versions registered under one task: same observations and rewards, bit for bit, as the v2 id.
 TEST(EnvRegistry, VersionsShareSemantics) {
-  auto v2 = make_env("Hopper-v2");
-  auto v3 = make_env("Hopper-v3");
-  Rng r2(11), r3(11);
-  std::array<double, 11> o2, o3;
-  v2->reset(r2, o2);
-  v3->reset(r3, o3);
-  EXPECT_EQ(o2, o3);
-  const std::array a = {0.2, -0.7, 0.4};
-  for (int t = 0; t < 20; ++t) {
-    const StepResult s2 = v2->step(a, o2);
-    const StepResult s3 = v3->step(a, o3);
-    ASSERT_EQ(o2, o3);
-    ASSERT_EQ(s2.reward, s3.reward);
-    if (s2.terminated) break;
+  const std::pair<const char*, const char*> aliases[] = {
+      {"Hopper-v3", "Hopper-v2"},           {"Hopper-v4", "Hopper-v2"},      {"Walker2d-v3", "Walker2d-v2"},
+      {"Walker2d-v4", "Walker2d-v2"},       {"HalfCheetah-v3", "HalfCheetah-v2"},
+      {"HalfCheetah-v4", "HalfCheetah-v2"}, {"Ant-v3", "Ant-v2"},             {"Humanoid-v3", "Humanoid-v2"}};
+  for (const auto& [alias, v2_id] : aliases) {
+    SCOPED_TRACE(alias);
+    auto v2 = make_env(v2_id);
+    auto other = make_env(alias);
+    const int n = v2->spec().obs_dim;
+    ASSERT_EQ(other->spec().obs_dim, n);
+    Rng r2(11), r3(11), actions(12);
+    std::vector<double> o2(n), o3(n), a(v2->spec().act_dim);
+    v2->reset(r2, o2);
+    other->reset(r3, o3);
+    EXPECT_EQ(o2, o3);
+    for (int t = 0; t < 20; ++t) {
+      for (double& x : a) x = actions.uniform(-0.4, 0.4);
+      const StepResult s2 = v2->step(a, o2);
+      const StepResult s3 = other->step(a, o3);
+      ASSERT_EQ(o2, o3);
+      ASSERT_EQ(s2.reward, s3.reward);
+      ASSERT_EQ(s2.terminated, s3.terminated);
+      if (s2.terminated) break;
+    }
   }
 }
 
 TEST(EnvRegistry, UnknownIdListsTheKnownOnes) {
   const std::string msg = message_of<std::invalid_argument>([] { make_env("Foo-v2"); });
   EXPECT_TRUE(Contains(msg, "unknown env 'Foo-v2'"));
-  EXPECT_TRUE(Contains(msg, "Hopper-v2"));
-  EXPECT_TRUE(Contains(msg, "Hopper-v4"));
+  for (const std::string& id : known_envs()) EXPECT_TRUE(Contains(msg, id));
   EXPECT_THROW(make_env("hopper-v2"), std::invalid_argument) << "ids are case-sensitive, like Gym's";
+}
+
+TEST(EnvRegistry, DifferentTasksUnderLaterVersionsAreUnknown) {
+  // Ant-v4 observes 27 values without contact forces, Humanoid-v4 drops the impact cost, and HumanoidStandup has
+  // no v3: serving v2 under those names would silently mix up benchmark numbers.
+  for (const char* id : {"Ant-v4", "Humanoid-v4", "HumanoidStandup-v3", "Ant-v5", "Walker2d-v5"}) {
+    EXPECT_TRUE(Contains(message_of<std::invalid_argument>([&] { make_env(id); }), "known: Hopper-v2")) << id;
+  }
+}
+
+TEST(EnvModelLookup, ObservedBodyCountIsChecked) {
+  // Ant observes a slice per body, so a model with the right joints but an extra body is refused.
+  std::string xml = read_file(model_path(EnvOptions{}, "ant.xml"));
+  const std::string anchor = "<body name=\"torso\" pos=\"0 0 0.75\">";
+  const auto at = xml.find(anchor);
+  ASSERT_NE(at, std::string::npos);
+  xml.insert(at, "<body name=\"post\" pos=\"5 0 0\"><geom type=\"sphere\" size=\"0.1\"/></body>");
+  TempDir dir;
+  write_file(dir.path() / "ant_with_post.xml", xml);
+  const std::string msg = message_of<std::runtime_error>([&] {
+    make_env("Ant-v2", path_options(dir.path() / "ant_with_post.xml"));
+  });
+  EXPECT_TRUE(Contains(msg, "nbody=15"));
+  EXPECT_TRUE(Contains(msg, "nbody=14"));
 }
 
 TEST(EnvModelLookup, MissingFileNamesThePath) {

@@ -2,7 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include <numbers>
 #include <string>
 
 #include "tests/env/test_util.h"
@@ -10,15 +9,9 @@
 namespace es::env {
 namespace {
 
+using testing::id_of;
+using testing::kDeg;
 using testing::make_hopper;
-
-constexpr double kDeg = std::numbers::pi / 180.0;
-
-int id_of(const mjModel* m, mjtObj type, const char* name) {
-  const int id = mj_name2id(m, type, name);
-  EXPECT_GE(id, 0) << "no object named " << name;
-  return id;
-}
 
 TEST(HopperModel, Dimensions) {
   auto env = make_hopper();

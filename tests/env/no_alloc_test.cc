@@ -3,10 +3,11 @@
 
 #include <gtest/gtest.h>
 
-#include <array>
 #include <atomic>
 #include <cstdlib>
+#include <array>
 #include <new>
+#include <span>
 
 #include "common/env/env.h"
 #include "tests/env/test_util.h"
@@ -40,30 +41,37 @@ namespace es::env {
 namespace {
 
 TEST(EnvNoAlloc, ResetAndStepDoNotAllocate) {
-  auto env = make_env("Hopper-v2");
-  Rng rng(17), actions(18);
-  std::array<double, 11> obs;
-  std::array<double, 3> a;
-  env->reset(rng, obs);
-
-  g_allocations = 0;
-  g_counting = true;
-  mju_user_malloc = counted_mujoco_malloc;
-  int episodes = 0;
-  for (int t = 0; t < 3000; ++t) {
-    for (double& x : a) x = actions.uniform(-1, 1);
-    const StepResult r = env->step(a, obs);
-    if (r.terminated || r.truncated) {
+  for (const char* id : {"Hopper-v2", "Walker2d-v2", "HalfCheetah-v2", "Ant-v2", "Humanoid-v2", "HumanoidStandup-v2"}) {
+    for (bool contact_forces : {false, true}) {
+      auto env = make_env(id, testing::contact_options(contact_forces));
+      // Fixed-size buffers, big enough for every task: the test itself must not allocate either.
+      std::array<double, 376> obs_buffer;
+      std::array<double, 17> action_buffer;
+      const std::span<double> obs(obs_buffer.data(), env->spec().obs_dim);
+      const std::span<double> a(action_buffer.data(), env->spec().act_dim);
+      Rng rng(17), actions(18);
       env->reset(rng, obs);
-      ++episodes;
+
+      g_allocations = 0;
+      g_counting = true;
+      mju_user_malloc = counted_mujoco_malloc;
+      int episodes = 0;
+      for (int t = 0; t < 1500; ++t) {
+        for (double& x : a) x = actions.uniform(-1, 1);
+        const StepResult r = env->step(a, obs);
+        if (r.terminated || r.truncated) {
+          env->reset(rng, obs);
+          ++episodes;
+        }
+      }
+      // Restored before anything MuJoCo allocated earlier is freed with the default free.
+      mju_user_malloc = nullptr;
+      g_counting = false;
+
+      EXPECT_EQ(g_allocations.load(), 0) << id << (contact_forces ? " with contact forces" : "");
+      EXPECT_GT(episodes, 0) << id << ": resets should have been exercised";
     }
   }
-  // Restored before anything MuJoCo allocated earlier is freed with the default free.
-  mju_user_malloc = nullptr;
-  g_counting = false;
-
-  EXPECT_EQ(g_allocations.load(), 0);
-  EXPECT_GT(episodes, 0) << "resets should have been exercised";
 }
 
 }  // namespace
