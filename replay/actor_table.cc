@@ -51,27 +51,29 @@ void ActorTable::stored(ActorRecord& actor, const wire::Transitions& batch) {
 }
 
 void ActorTable::report(wire::ReplayStats* stats, std::chrono::steady_clock::time_point now) {
-  for (auto it = actors_.begin(); it != actors_.end();) {
-    ActorRecord& a = it->second;
+  size_t budget = kMaxEpisodesPerReport;
+  for (auto& [routing_id, a] : actors_) {
     const auto idle = now - a.last_seen;
-    if (idle > kForgetAfter && a.held == 0) {
-      it = actors_.erase(it);
-      continue;
-    }
-    if (a.accepted && (idle <= kReportWindow || !a.episodes.empty())) {
-      wire::ActorStats* s = stats->add_actors();
-      s->set_peer_id(a.peer_id);
-      s->set_policy_version(a.policy_version);
-      s->set_env_steps(a.env_steps);
-      s->set_transitions(a.transitions);
-      s->set_last_seen_s(std::chrono::duration<double>(idle).count());
-      s->set_ack_wait_s(a.ack_wait_s);
-      s->set_lost_batches(a.lost_batches);
-      for (auto& e : a.episodes) *s->add_recent_episodes() = std::move(e);
-      a.episodes.clear();
-    }
-    ++it;
+    if (!a.accepted || (idle > kReportWindow && a.episodes.empty())) continue;
+    wire::ActorStats* s = stats->add_actors();
+    s->set_peer_id(a.peer_id);
+    s->set_policy_version(a.policy_version);
+    s->set_env_steps(a.env_steps);
+    s->set_transitions(a.transitions);
+    s->set_last_seen_s(std::chrono::duration<double>(idle).count());
+    s->set_ack_wait_s(a.ack_wait_s);
+    s->set_lost_batches(a.lost_batches);
+    const size_t n = std::min(budget, a.episodes.size());
+    for (size_t i = 0; i < n; ++i) *s->add_recent_episodes() = std::move(a.episodes[i]);
+    a.episodes.erase(a.episodes.begin(), a.episodes.begin() + static_cast<std::ptrdiff_t>(n));
+    budget -= n;
   }
+}
+
+void ActorTable::forget_idle(std::chrono::steady_clock::time_point now) {
+  std::erase_if(actors_, [&](const auto& entry) {
+    return entry.second.held == 0 && now - entry.second.last_seen > kForgetAfter;
+  });
 }
 
 void ActorTable::save(BinaryWriter& w) const {

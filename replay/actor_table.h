@@ -2,7 +2,7 @@
 // What the replay knows about each actor, keyed by its routing id: the handshake, the sequence of its batches and
 // the counters ReplayStats reports. Sequencing state and counters survive in snapshots, so an actor that carries on
 // after a replay restart has its lost batches counted; the handshake does not, so every actor says Hello again.
-// The table is bounded (kMaxActors) and forgets actors idle for kForgetAfter with nothing held. Not thread-safe.
+// The table is bounded (kMaxActors) and forgets actors idle for kForgetAfter. Not thread-safe.
 
 #include <chrono>
 #include <cstdint>
@@ -39,7 +39,8 @@ enum class SequenceCheck {
 class ActorTable {
  public:
   static constexpr size_t kMaxActors = 4096;
-  static constexpr size_t kMaxEpisodes = 1000;
+  static constexpr size_t kMaxEpisodes = 1000;           // per actor, waiting to be reported
+  static constexpr size_t kMaxEpisodesPerReport = 10'000;
   static constexpr std::chrono::seconds kReportWindow{30};  // ReplayStats lists actors seen this recently
   static constexpr std::chrono::minutes kForgetAfter{10};
 
@@ -54,9 +55,12 @@ class ActorTable {
   // Books a stored batch: counters, policy version and its finished episodes (the oldest dropped past kMaxEpisodes).
   static void stored(ActorRecord& actor, const wire::Transitions& batch);
 
-  // One ActorStats per accepted actor seen within kReportWindow or holding episodes; moves the episodes out, so each is
-  // reported once. Also forgets actors idle longer than kForgetAfter with nothing held.
+  // One ActorStats per accepted actor seen within kReportWindow or holding episodes. Moves up to
+  // kMaxEpisodesPerReport episodes out (the rest wait for the next report), so each is reported once and a
+  // backlog cannot make a SampleReply oversized.
   void report(wire::ReplayStats* stats, std::chrono::steady_clock::time_point now);
+  // Forgets actors idle longer than kForgetAfter with nothing held (a later message from one is told to say Hello).
+  void forget_idle(std::chrono::steady_clock::time_point now);
   // Over every actor ever seen, forgotten ones included.
   uint64_t lost_batches() const { return lost_batches_; }
   size_t size() const { return actors_.size(); }

@@ -1,14 +1,8 @@
 #pragma once
-// Why the replay refused a message, and the bookkeeping of refusals: a count per reason (saved in snapshots) and a
-// rate-limited log, so a peer flooding garbage is reported without flooding the log. Neither is thread-safe.
+// Why the replay refused a message, and a count per reason (saved in snapshots). Not thread-safe.
 
 #include <array>
-#include <chrono>
 #include <cstdint>
-#include <memory>
-#include <string>
-
-#include <spdlog/logger.h>
 
 #include "common/binary_io.h"
 
@@ -44,35 +38,5 @@ struct RefusalCounts {
   void save(BinaryWriter& w) const;
   void load(BinaryReader& r);
 };
-
-class RefusalLog {
- public:
-  // At most burst warnings per reason per window are logged; the rest are counted and summarised later.
-  explicit RefusalLog(std::shared_ptr<spdlog::logger> log, int burst = 5,
-                      std::chrono::steady_clock::duration window = std::chrono::seconds(10));
-
-  // Logs one refusal (unless suppressed) with the socket, peer and reason.
-  void log(Refusal reason, const char* socket, const std::string& peer, const std::string& detail);
-  // Logs the summary of any window that has ended with suppressed refusals; call it now and then, so the
-  // summary of a flood that stopped is not left unsaid.
-  void tick();
-
- private:
-  struct Window {
-    std::chrono::steady_clock::time_point start;
-    int logged = 0;
-    uint64_t suppressed = 0;
-  };
-  void roll(size_t reason, std::chrono::steady_clock::time_point now);
-
-  std::shared_ptr<spdlog::logger> log_;
-  int burst_;
-  std::chrono::steady_clock::duration window_;
-  std::array<Window, kRefusalKinds> windows_{};
-};
-
-// Peer ids and routing ids come from the network: printable ASCII is shown as is, anything else as \xNN,
-// cut to a sane length, so a hostile id cannot garble the log.
-std::string printable(const std::string& id);
 
 }  // namespace es

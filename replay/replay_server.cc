@@ -1,0 +1,488 @@
+#include "replay/replay_server.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <filesystem>
+#include <random>
+#include <stdexcept>
+
+#include "replay/snapshot.h"
+
+namespace es {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+constexpr int kBurst = 256;  // messages read from one socket before the other gets a turn
+constexpr size_t kGapWarning = kRefusalKinds;  // the throttled-log kind after the refusal reasons
+constexpr size_t kMaxLearners = 1024;
+constexpr size_t kMaxPeerIdBytes = 256;
+constexpr std::chrono::seconds kTickEvery{1};
+constexpr std::chrono::seconds kStatusEvery{30};
+constexpr std::chrono::minutes kForgetLearnersAfter{10};
+// Room left in a SampleReply for ReplayStats (at most kMaxActors ActorStats and kMaxEpisodesPerReport episodes).
+constexpr size_t kStatsReserveBytes = size_t{2} << 20;
+
+std::vector<std::string> warning_kinds() {
+  std::vector<std::string> kinds;
+  for (int k = 0; k < kRefusalKinds; ++k) kinds.emplace_back(name(static_cast<Refusal>(k)));
+  kinds.emplace_back("sequence_gap");
+  return kinds;
+}
+
+ReplayState initial_state(const ReplayServerConfig& c, spdlog::logger& log) {
+  if (c.max_unacked < 1) throw std::invalid_argument("max unacked batches per actor must be at least 1");
+  if (c.max_queued < 1) throw std::invalid_argument("max queued sample requests per learner must be at least 1");
+  if (!(c.snapshot_every_s >= 0)) throw std::invalid_argument("--snapshot-every-s must be non-negative");
+  if (!c.restore) return ReplayState(c.shape);
+  if (c.snapshot_path.empty()) throw std::invalid_argument("--restore needs a snapshot path (--snapshot-path or --run-dir)");
+  if (!std::filesystem::exists(c.snapshot_path))
+    throw std::runtime_error("--restore: no snapshot at " + c.snapshot_path);
+  const auto start = Clock::now();
+  ReplayState state = read_snapshot(c.snapshot_path, c.shape);
+  log.info("restored {} transitions ({} inserted, {} sampled, {} actors) from {} in {:.2f} s", state.buffer.size(),
+           state.buffer.total_added(), state.sampled, state.actors.size(), c.snapshot_path,
+           std::chrono::duration<double>(Clock::now() - start).count());
+  return state;
+}
+
+uint64_t random_incarnation() {
+  std::random_device rd;
+  return (uint64_t{rd()} << 32) ^ rd();
+}
+
+// Bytes one sampled transition takes in a SampleReply: obs, action, reward, next_obs as float32, terminated as a byte.
+size_t reply_bytes_per_transition(int obs_dim, int act_dim) {
+  return sizeof(float) * static_cast<size_t>(2 * obs_dim + act_dim + 1) + 1;
+}
+
+void bind_or_throw(zmq::socket_t& socket, const std::string& endpoint, const char* flag) {
+  try {
+    socket.bind(endpoint);
+  } catch (const zmq::error_t& e) {
+    throw std::runtime_error(std::string(flag) + " " + endpoint + ": cannot bind: " + e.what());
+  }
+}
+
+Refusal classify(const wire::Received& msg) {
+  if (msg.error.starts_with("expected ")) return Refusal::kFraming;  // zmq_io's frame-count message
+  if (msg.bytes > wire::kMaxMessageBytes) return Refusal::kOversized;
+  return Refusal::kUnparsable;
+}
+
+// "a sample_request", from the Envelope's oneof.
+std::string body_name(const wire::Envelope& envelope) {
+  const auto* field = wire::Envelope::descriptor()->FindFieldByNumber(static_cast<int>(envelope.body_case()));
+  return field ? "a " + field->name() : "an unknown Envelope body";
+}
+
+double seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+Clock::duration duration(double s) {
+  return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
+}
+
+// Adds the closed interval to total once nothing waits any more; opens one when something starts waiting.
+void account_wait(bool waiting, std::optional<Clock::time_point>& since, double& total, Clock::time_point now) {
+  if (waiting && !since) since = now;
+  if (!waiting && since) {
+    total += seconds(now - *since);
+    since.reset();
+  }
+}
+
+double open_wait(const std::optional<Clock::time_point>& since, Clock::time_point now) {
+  return since ? seconds(now - *since) : 0.0;
+}
+
+}  // namespace
+
+ReplayServer::ReplayServer(ReplayServerConfig config, std::shared_ptr<spdlog::logger> log)
+    : config_(std::move(config)),
+      log_(std::move(log)),
+      warnings_(log_, warning_kinds()),
+      state_(initial_state(config_, *log_)),
+      sampler_(config_.seed),
+      mine_(wire::make_hello({.role = wire::ROLE_REPLAY,
+                              .peer_id = "replay",
+                              .env_id = config_.shape.env_id,
+                              .obs_dim = config_.shape.obs_dim,
+                              .act_dim = config_.shape.act_dim,
+                              .algo = config_.algo},
+                             random_incarnation())),
+      max_batch_(std::min<int64_t>(
+          state_.limiter.max_sample_batch(),
+          static_cast<int64_t>((wire::kMaxMessageBytes - kStatsReserveBytes) /
+                               reply_bytes_per_transition(config_.shape.obs_dim, config_.shape.act_dim)))),
+      actors_socket_(context_, zmq::socket_type::router),
+      learners_socket_(context_, zmq::socket_type::router) {
+  for (auto* socket : {&actors_socket_, &learners_socket_}) {
+    wire::configure(*socket);
+    // A restarted peer reconnects under the same routing id; without handover ZeroMQ would ignore it until the
+    // old connection timed out.
+    socket->set(zmq::sockopt::router_handover, 1);
+  }
+  bind_or_throw(actors_socket_, config_.actor_bind, "--actor-bind");
+  bind_or_throw(learners_socket_, config_.learner_bind, "--learner-bind");
+  actor_endpoint_ = actors_socket_.get(zmq::sockopt::last_endpoint);
+  learner_endpoint_ = learners_socket_.get(zmq::sockopt::last_endpoint);
+  const auto now = Clock::now();
+  next_snapshot_ = now + duration(config_.snapshot_every_s);
+  next_tick_ = now + kTickEvery;
+  next_status_ = now + kStatusEvery;
+  publish_stats(now);
+  log_->info("serving {} (obs {}, act {}): actors on {}, learners on {}; capacity {}, min size {}, "
+             "{} samples per insert, error buffer {}, batches up to {}",
+             config_.shape.env_id, config_.shape.obs_dim, config_.shape.act_dim, actor_endpoint_, learner_endpoint_,
+             config_.shape.capacity, config_.shape.limiter.min_size_to_sample, config_.shape.limiter.samples_per_insert,
+             config_.shape.limiter.error_buffer, max_batch_);
+}
+
+void ReplayServer::run(const std::atomic<bool>& stop) {
+  zmq::pollitem_t items[] = {{actors_socket_.handle(), 0, ZMQ_POLLIN, 0},
+                             {learners_socket_.handle(), 0, ZMQ_POLLIN, 0}};
+  while (!stop.load()) {
+    // Above the held-bytes bound the actor socket is left unread: libzmq's queue and then TCP push back.
+    items[0].events = held_bytes_ < config_.max_held_bytes ? ZMQ_POLLIN : 0;
+    items[0].revents = items[1].revents = 0;
+    try {
+      zmq::poll(items, 2, kPollInterval);
+    } catch (const zmq::error_t& e) {
+      if (e.num() != EINTR) throw;  // a signal (SIGTERM) interrupts the poll; stop is checked next
+    }
+    const auto now = Clock::now();
+    for (int n = 0; (items[0].revents & ZMQ_POLLIN) && n < kBurst; ++n) {
+      auto msg = wire::receive(actors_socket_, /*router=*/true);
+      if (!msg) break;
+      on_actor_message(*msg, now);
+    }
+    for (int n = 0; (items[1].revents & ZMQ_POLLIN) && n < kBurst; ++n) {
+      auto msg = wire::receive(learners_socket_, /*router=*/true);
+      if (!msg) break;
+      on_learner_message(*msg, now);
+    }
+    make_progress(now);
+    periodic(now);
+    publish_stats(now);
+  }
+}
+
+void ReplayServer::on_actor_message(wire::Received& msg, Clock::time_point now) {
+  const std::string& rid = msg.routing_id;
+  ActorRecord* actor = state_.actors.find(rid);
+  const bool known = actor != nullptr && actor->accepted;
+  if (known) actor->last_seen = now;
+  if (!msg.error.empty()) {
+    refuse(classify(msg), "actor", rid, msg.error);
+    if (known) ack(rid, 0, msg.error);
+    return;
+  }
+  wire::Envelope& envelope = msg.envelope;
+  if (envelope.has_hello()) {
+    const wire::Hello& hello = envelope.hello();
+    // Clients say Hello again after a silence (e.g. while the limiter holds their batches): not news.
+    const bool again = known && actor->incarnation == hello.incarnation();
+    std::string reason = check_hello(hello, wire::ROLE_ACTOR);
+    if (reason.empty() && state_.actors.hello(rid, hello, now) == nullptr)
+      reason = "too many actors (" + std::to_string(ActorTable::kMaxActors) + ")";
+    if (!reason.empty()) refuse(Refusal::kIncompatible, "actor", rid, reason);
+    else log_->log(again ? spdlog::level::debug : spdlog::level::info, "actor '{}' (incarnation {:x}) connected",
+                   printable(hello.peer_id()), hello.incarnation());
+    reply_hello(actors_socket_, rid, reason);
+    return;
+  }
+  if (!known) {
+    refuse(Refusal::kNoHello, "actor", rid, "a message before an accepted Hello");
+    reply_hello(actors_socket_, rid, "send Hello first");
+    return;
+  }
+  if (envelope.has_transitions()) {
+    on_transitions(rid, *actor, *envelope.mutable_transitions());
+    return;
+  }
+  const std::string error = "the actor socket does not take " + body_name(envelope);
+  refuse(Refusal::kWrongBody, "actor", rid, error);
+  ack(rid, 0, error);
+}
+
+void ReplayServer::on_transitions(const std::string& rid, ActorRecord& actor, wire::Transitions& msg) {
+  const uint64_t sequence = msg.sequence();
+  const uint64_t previous = actor.last_sequence;
+  // The sequence is checked (and consumed) first: a batch refused below for its content is not a gap.
+  switch (state_.actors.advance(actor, sequence)) {
+    case SequenceCheck::kStale: {
+      const std::string error = "sequence " + std::to_string(sequence) + " after " + std::to_string(previous) +
+                                ": a duplicate or older batch (sequences start at 1 and increase)";
+      refuse(Refusal::kOutOfOrder, "actor", rid, error);
+      ack(rid, sequence, error);
+      return;
+    }
+    case SequenceCheck::kGap:
+      warnings_.warn(kGapWarning, "actor '" + printable(actor.peer_id) + "' skipped " +
+                                      std::to_string(sequence - previous - 1) + " batch(es): sequence " +
+                                      std::to_string(sequence) + " after " + std::to_string(previous));
+      break;
+    case SequenceCheck::kNext:
+      break;
+  }
+  if (actor.held >= config_.max_unacked) {
+    const std::string error = "more than " + std::to_string(config_.max_unacked) +
+                              " unacknowledged batches: the actor's window is larger than the replay holds";
+    refuse(Refusal::kWindowFull, "actor", rid, error);
+    ack(rid, sequence, error);
+    return;
+  }
+  if (const std::string error = wire::decode(msg, config_.shape.obs_dim, config_.shape.act_dim, &decoded_);
+      !error.empty()) {
+    refuse(Refusal::kBadBatch, "actor", rid, error);
+    ack(rid, sequence, error);
+    return;
+  }
+  // Inserts are stored in arrival order, so once one is held every later one queues behind it.
+  if (held_.empty() && state_.limiter.can_insert(state_.buffer.size())) {
+    store(rid, actor, msg, decoded_);
+    return;
+  }
+  for (auto* field : {msg.mutable_obs(), msg.mutable_action(), msg.mutable_reward(), msg.mutable_next_obs(),
+                      msg.mutable_terminated(), msg.mutable_truncated()})
+    std::string().swap(*field);  // the floats live on in the decoded batch; release their capacity too
+  const size_t bytes = sizeof(float) * static_cast<size_t>(decoded_.obs.size() + decoded_.action.size() +
+                                                           decoded_.reward.size() + decoded_.next_obs.size() +
+                                                           decoded_.terminated.size() + decoded_.truncated.size());
+  held_.push_back({.routing_id = rid, .incarnation = actor.incarnation, .meta = std::move(msg),
+                   .batch = std::move(decoded_), .bytes = bytes});
+  decoded_ = TransitionBatch{};
+  held_bytes_ += bytes;
+  ++actor.held;
+}
+
+void ReplayServer::on_learner_message(wire::Received& msg, Clock::time_point now) {
+  const std::string& rid = msg.routing_id;
+  const auto it = learners_.find(rid);
+  LearnerRecord* learner = it == learners_.end() ? nullptr : &it->second;
+  if (learner) learner->last_seen = now;
+  if (!msg.error.empty()) {
+    refuse(classify(msg), "learner", rid, msg.error);
+    if (learner) refuse_request(rid, 0, msg.error);
+    return;
+  }
+  const wire::Envelope& envelope = msg.envelope;
+  if (envelope.has_hello()) {
+    const wire::Hello& hello = envelope.hello();
+    const bool again = learner && learner->incarnation == hello.incarnation();
+    std::string reason = check_hello(hello, wire::ROLE_LEARNER);
+    if (reason.empty() && !learner && learners_.size() >= kMaxLearners)
+      reason = "too many learners (" + std::to_string(kMaxLearners) + ")";
+    if (reason.empty()) {
+      LearnerRecord& l = learners_[rid];
+      l.peer_id = hello.peer_id();
+      l.incarnation = hello.incarnation();
+      l.last_seen = now;
+      log_->log(again ? spdlog::level::debug : spdlog::level::info, "learner '{}' (incarnation {:x}) connected",
+                printable(hello.peer_id()), hello.incarnation());
+    } else {
+      refuse(Refusal::kIncompatible, "learner", rid, reason);
+    }
+    reply_hello(learners_socket_, rid, reason);
+    return;
+  }
+  if (!learner) {
+    refuse(Refusal::kNoHello, "learner", rid, "a message before an accepted Hello");
+    reply_hello(learners_socket_, rid, "send Hello first");
+    return;
+  }
+  if (envelope.has_sample_request()) {
+    on_sample_request(rid, *learner, envelope.sample_request());
+    return;
+  }
+  const std::string error = "the learner socket does not take " + body_name(envelope);
+  refuse(Refusal::kWrongBody, "learner", rid, error);
+  refuse_request(rid, 0, error);
+}
+
+void ReplayServer::on_sample_request(const std::string& rid, LearnerRecord& learner, const wire::SampleRequest& req) {
+  const uint32_t batch = req.batch_size();
+  if (batch == 0 || batch > max_batch_) {
+    const std::string error = "batch_size " + std::to_string(batch) + " is not in [1, " + std::to_string(max_batch_) +
+                              "] (the bound is 2 x the rate limiter's error buffer, and the message size limit)";
+    refuse(Refusal::kBadRequest, "learner", rid, error);
+    refuse_request(rid, req.request_id(), error);
+    return;
+  }
+  if (learner.queued >= config_.max_queued) {
+    const std::string error = "more than " + std::to_string(config_.max_queued) + " sample requests in flight";
+    refuse(Refusal::kQueueFull, "learner", rid, error);
+    refuse_request(rid, req.request_id(), error);
+    return;
+  }
+  requests_.push_back({.routing_id = rid, .incarnation = learner.incarnation, .request_id = req.request_id(),
+                       .batch_size = static_cast<int>(batch)});
+  ++learner.queued;
+}
+
+std::string ReplayServer::check_hello(const wire::Hello& hello, wire::Role role) const {
+  if (std::string reason = wire::incompatibility(mine_, hello); !reason.empty()) return reason;
+  if (hello.role() != role)
+    return "role differs: peer has '" + wire::Role_Name(hello.role()) + "', this socket serves '" +
+           wire::Role_Name(role) + "'";
+  if (hello.peer_id().empty() || hello.peer_id().size() > kMaxPeerIdBytes)
+    return "peer_id must be 1 to " + std::to_string(kMaxPeerIdBytes) + " bytes, got " +
+           std::to_string(hello.peer_id().size());
+  return {};
+}
+
+void ReplayServer::reply_hello(zmq::socket_t& socket, const std::string& rid, const std::string& reason) {
+  wire::Envelope envelope;
+  wire::HelloReply* reply = envelope.mutable_hello_reply();
+  reply->set_accepted(reason.empty());
+  reply->set_reason(reason);
+  *reply->mutable_server() = mine_;
+  wire::send_to(socket, rid, envelope, zmq::send_flags::dontwait);
+}
+
+void ReplayServer::make_progress(Clock::time_point now) {
+  for (bool moved = true; moved;) {
+    moved = false;
+    if (!held_.empty() && state_.limiter.can_insert(state_.buffer.size())) {
+      HeldInsert h = std::move(held_.front());
+      held_.pop_front();
+      held_bytes_ -= h.bytes;
+      ActorRecord* actor = state_.actors.find(h.routing_id);  // never forgotten while it has batches held
+      --actor->held;
+      // A batch from an earlier incarnation is dropped unacknowledged: the process that sent it is gone.
+      if (actor->incarnation == h.incarnation) store(h.routing_id, *actor, h.meta, h.batch);
+      moved = true;
+    }
+    if (!requests_.empty() && state_.limiter.can_sample(state_.buffer.size(), requests_.front().batch_size)) {
+      const QueuedRequest request = std::move(requests_.front());
+      requests_.pop_front();
+      serve(request, now);
+      moved = true;
+    }
+  }
+  account_wait(!held_.empty(), inserts_held_since_, state_.insert_wait_s, now);
+  account_wait(!requests_.empty(), requests_held_since_, state_.sample_wait_s, now);
+}
+
+void ReplayServer::store(const std::string& rid, ActorRecord& actor, const wire::Transitions& meta,
+                         const TransitionBatch& batch) {
+  state_.buffer.add(batch);
+  state_.limiter.inserted(batch.size());
+  state_.actors.stored(actor, meta);
+  ack(rid, meta.sequence(), {});
+}
+
+void ReplayServer::serve(const QueuedRequest& request, Clock::time_point now) {
+  const auto it = learners_.find(request.routing_id);
+  // Requests from an earlier incarnation of a learner are dropped: the process that sent them is gone.
+  if (it == learners_.end() || it->second.incarnation != request.incarnation) return;
+  --it->second.queued;
+  state_.buffer.gather(sampler_.sample(state_.buffer.size(), request.batch_size), &sampled_);
+  state_.limiter.sampled(request.batch_size);
+  state_.sampled += static_cast<uint64_t>(request.batch_size);
+  wire::SampleReply* reply = sample_reply_.mutable_sample_reply();
+  reply->set_request_id(request.request_id);
+  wire::encode(sampled_, reply);
+  fill_stats(reply->mutable_stats(), now);
+  wire::send_to(learners_socket_, request.routing_id, sample_reply_, zmq::send_flags::dontwait);
+}
+
+void ReplayServer::fill_stats(wire::ReplayStats* stats, Clock::time_point now) {
+  stats->Clear();
+  stats->set_size(static_cast<uint64_t>(state_.buffer.size()));
+  stats->set_capacity(static_cast<uint64_t>(state_.buffer.capacity()));
+  stats->set_inserted(static_cast<uint64_t>(state_.buffer.total_added()));
+  stats->set_sampled(state_.sampled);
+  stats->set_refused_messages(state_.refusals.total);
+  stats->set_insert_wait_s(state_.insert_wait_s + open_wait(inserts_held_since_, now));
+  stats->set_sample_wait_s(state_.sample_wait_s + open_wait(requests_held_since_, now));
+  stats->set_lost_batches(state_.actors.lost_batches());
+  state_.actors.report(stats, now);
+}
+
+void ReplayServer::refuse(Refusal reason, const char* socket, const std::string& rid, const std::string& detail) {
+  state_.refusals.add(reason);
+  warnings_.warn(static_cast<size_t>(reason), std::string("refused ") + name(reason) + " message from " + socket +
+                                                  " '" + printable(rid) + "': " + detail);
+}
+
+void ReplayServer::ack(const std::string& rid, uint64_t sequence, const std::string& error) {
+  wire::InsertAck* a = ack_.mutable_insert_ack();
+  a->set_sequence(sequence);
+  a->set_accepted(error.empty());
+  a->set_error(error);
+  wire::send_to(actors_socket_, rid, ack_, zmq::send_flags::dontwait);
+}
+
+void ReplayServer::refuse_request(const std::string& rid, uint64_t request_id, const std::string& error) {
+  wire::Envelope envelope;
+  wire::SampleReply* reply = envelope.mutable_sample_reply();
+  reply->set_request_id(request_id);
+  reply->set_error(error);
+  wire::send_to(learners_socket_, rid, envelope, zmq::send_flags::dontwait);
+}
+
+void ReplayServer::periodic(Clock::time_point now) {
+  if (now >= next_tick_) {
+    next_tick_ = now + kTickEvery;
+    warnings_.tick();
+    state_.actors.forget_idle(now);
+    std::erase_if(learners_, [&](const auto& entry) {
+      return entry.second.queued == 0 && now - entry.second.last_seen > kForgetLearnersAfter;
+    });
+  }
+  if (now >= next_status_) {
+    next_status_ = now + kStatusEvery;
+    log_->info("size {}/{}, inserted {}, sampled {}, held {} inserts and {} requests, {} actors, {} learners, "
+               "refused {}, lost batches {}",
+               state_.buffer.size(), state_.buffer.capacity(), state_.buffer.total_added(), state_.sampled,
+               held_.size(), requests_.size(), state_.actors.size(), learners_.size(), state_.refusals.total,
+               state_.actors.lost_batches());
+  }
+  if (!config_.snapshot_path.empty() && config_.snapshot_every_s > 0 && now >= next_snapshot_) {
+    // A failed periodic snapshot (a full disk) is worth a loud log line, not the replay's life.
+    try {
+      snapshot();
+    } catch (const std::exception& e) {
+      log_->error("periodic snapshot failed: {}", e.what());
+    }
+    next_snapshot_ = Clock::now() + duration(config_.snapshot_every_s);
+  }
+}
+
+void ReplayServer::snapshot() {
+  if (config_.snapshot_path.empty()) return;
+  const auto start = Clock::now();
+  write_snapshot(config_.snapshot_path, state_);
+  last_snapshot_s_ = seconds(Clock::now() - start);
+  ++snapshots_;
+  log_->info("snapshot of {} transitions written to {} in {:.2f} s", state_.buffer.size(), config_.snapshot_path,
+             last_snapshot_s_);
+  publish_stats(Clock::now());
+}
+
+void ReplayServer::publish_stats(Clock::time_point now) {
+  std::lock_guard lock(stats_mutex_);
+  published_ = ReplayServerStats{
+      .size = state_.buffer.size(),
+      .capacity = state_.buffer.capacity(),
+      .inserted = state_.buffer.total_added(),
+      .sampled = state_.sampled,
+      .refusals = state_.refusals,
+      .insert_wait_s = state_.insert_wait_s + open_wait(inserts_held_since_, now),
+      .sample_wait_s = state_.sample_wait_s + open_wait(requests_held_since_, now),
+      .lost_batches = state_.actors.lost_batches(),
+      .actors = state_.actors.size(),
+      .learners = learners_.size(),
+      .held_inserts = held_.size(),
+      .queued_requests = requests_.size(),
+      .snapshots = snapshots_,
+      .last_snapshot_s = last_snapshot_s_,
+  };
+}
+
+ReplayServerStats ReplayServer::stats() const {
+  std::lock_guard lock(stats_mutex_);
+  return published_;
+}
+
+}  // namespace es

@@ -1,0 +1,472 @@
+// The replay server over real ZeroMQ sockets: the server runs on a thread, the tests are its actors and learners
+// (DEALER sockets on ephemeral loopback ports).
+
+#include "replay/replay_server.h"
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <functional>
+#include <sstream>
+#include <thread>
+
+#include <spdlog/sinks/null_sink.h>
+#include <spdlog/sinks/ostream_sink.h>
+
+#include "tests/replay/test_util.h"
+
+namespace es {
+namespace {
+
+using namespace std::chrono_literals;
+using test::numbered;
+
+constexpr int kObs = 3, kAct = 2;
+
+ReplayServerConfig config(int64_t min_size = 1, double samples_per_insert = 1, double error_buffer = 1e6,
+                          int64_t capacity = 1000) {
+  ReplayServerConfig c;
+  c.actor_bind = c.learner_bind = "tcp://127.0.0.1:*";
+  c.shape = {.env_id = "Test-v0", .obs_dim = kObs, .act_dim = kAct, .capacity = capacity,
+             .limiter = {.min_size_to_sample = min_size, .samples_per_insert = samples_per_insert,
+                         .error_buffer = error_buffer}};
+  c.algo = "td3";
+  c.seed = 1;
+  return c;
+}
+
+std::shared_ptr<spdlog::logger> quiet_logger() {
+  return std::make_shared<spdlog::logger>("replay-test", std::make_shared<spdlog::sinks::null_sink_mt>());
+}
+
+class RunningServer {
+ public:
+  explicit RunningServer(ReplayServerConfig c, std::shared_ptr<spdlog::logger> log = quiet_logger())
+      : server_(std::move(c), std::move(log)), thread_([this] { server_.run(stop_); }) {}
+  ~RunningServer() { stop(); }
+  void stop() {
+    stop_.store(true);
+    if (thread_.joinable()) thread_.join();
+  }
+  ReplayServer& operator*() { return server_; }
+  ReplayServer* operator->() { return &server_; }
+
+ private:
+  ReplayServer server_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+// One peer: a DEALER socket with the routing id an es-actor would set.
+class Peer {
+ public:
+  Peer(zmq::context_t& context, const std::string& endpoint, const std::string& routing_id = {})
+      : socket_(context, zmq::socket_type::dealer) {
+    wire::configure(socket_);
+    if (!routing_id.empty()) socket_.set(zmq::sockopt::routing_id, routing_id);
+    socket_.connect(endpoint);
+  }
+  void send(const wire::Envelope& envelope) { ASSERT_TRUE(wire::send(socket_, envelope)); }
+  void send_frames(const std::vector<std::string>& frames) {
+    for (size_t i = 0; i < frames.size(); ++i)
+      socket_.send(zmq::buffer(frames[i]), i + 1 < frames.size() ? zmq::send_flags::sndmore : zmq::send_flags::none);
+  }
+  std::optional<wire::Envelope> receive(std::chrono::milliseconds timeout = 3s) {
+    zmq::pollitem_t item{socket_.handle(), 0, ZMQ_POLLIN, 0};
+    if (zmq::poll(&item, 1, timeout) == 0) return std::nullopt;
+    auto msg = wire::receive(socket_, /*router=*/false);
+    if (!msg || !msg->error.empty()) return std::nullopt;
+    return msg->envelope;
+  }
+  // The next message, which must have the given body.
+  wire::HelloReply hello_reply() { return next(&wire::Envelope::has_hello_reply).hello_reply(); }
+  wire::InsertAck ack() { return next(&wire::Envelope::has_insert_ack).insert_ack(); }
+  wire::SampleReply sample_reply() { return next(&wire::Envelope::has_sample_reply).sample_reply(); }
+
+ private:
+  wire::Envelope next(bool (wire::Envelope::*has)() const) {
+    auto e = receive();
+    if (!e) throw std::runtime_error("no reply within the timeout");
+    if (!((*e).*has)()) throw std::runtime_error("unexpected reply: " + e->ShortDebugString());
+    return *e;
+  }
+  zmq::socket_t socket_;
+};
+
+wire::Envelope hello(wire::Role role, const std::string& peer_id, uint64_t incarnation = 1,
+                     const std::string& env_id = "Test-v0", int obs_dim = kObs, int act_dim = kAct) {
+  wire::Envelope e;
+  *e.mutable_hello() = wire::make_hello(
+      {.role = role, .peer_id = peer_id, .env_id = env_id, .obs_dim = obs_dim, .act_dim = act_dim, .algo = "td3"},
+      incarnation);
+  return e;
+}
+
+wire::Envelope transitions(uint64_t sequence, const TransitionBatch& batch) {
+  wire::Envelope e;
+  wire::Transitions* t = e.mutable_transitions();
+  wire::encode(batch, t);
+  t->set_sequence(sequence);
+  t->set_env_steps(static_cast<uint64_t>(batch.size()) * sequence);
+  return e;
+}
+
+wire::Envelope sample_request(uint64_t request_id, uint32_t batch_size) {
+  wire::Envelope e;
+  e.mutable_sample_request()->set_request_id(request_id);
+  e.mutable_sample_request()->set_batch_size(batch_size);
+  return e;
+}
+
+// Waits (bounded) until the server's published stats satisfy pred.
+template <typename Pred>
+bool eventually(const ReplayServer& server, Pred pred, std::chrono::milliseconds timeout = 3s) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (pred(server.stats())) return true;
+    std::this_thread::sleep_for(2ms);
+  }
+  return pred(server.stats());
+}
+
+struct Connected {
+  zmq::context_t context{1};
+  RunningServer server;
+  Peer actor, learner;
+  explicit Connected(ReplayServerConfig c)
+      : server(std::move(c)),
+        actor(context, server->actor_endpoint(), "actor-0"),
+        learner(context, server->learner_endpoint(), "learner-0") {
+    actor.send(hello(wire::ROLE_ACTOR, "actor-0"));
+    EXPECT_TRUE(actor.hello_reply().accepted());
+    learner.send(hello(wire::ROLE_LEARNER, "learner-0"));
+    EXPECT_TRUE(learner.hello_reply().accepted());
+  }
+};
+
+TEST(ReplayServer, AcceptsACompatibleHandshakeAndNamesItself) {
+  zmq::context_t context(1);
+  RunningServer server(config());
+  Peer actor(context, server->actor_endpoint(), "actor-0");
+  actor.send(hello(wire::ROLE_ACTOR, "actor-0"));
+  const wire::HelloReply reply = actor.hello_reply();
+  EXPECT_TRUE(reply.accepted()) << reply.reason();
+  EXPECT_EQ(reply.server().role(), wire::ROLE_REPLAY);
+  EXPECT_EQ(reply.server().env_id(), "Test-v0");
+  EXPECT_EQ(reply.server().obs_dim(), 3u);
+  EXPECT_EQ(reply.server().protocol_version(), static_cast<uint32_t>(wire::PROTOCOL_VERSION));
+}
+
+TEST(ReplayServer, RefusesMismatchedHandshakesNamingTheField) {
+  zmq::context_t context(1);
+  RunningServer server(config());
+  Peer actor(context, server->actor_endpoint(), "actor-0");
+  auto expect_refused = [&](wire::Envelope e, const std::string& field) {
+    actor.send(e);
+    const wire::HelloReply reply = actor.hello_reply();
+    EXPECT_FALSE(reply.accepted());
+    EXPECT_NE(reply.reason().find(field), std::string::npos) << reply.reason();
+  };
+  expect_refused(hello(wire::ROLE_ACTOR, "actor-0", 1, "Other-v0"), "env differs");
+  expect_refused(hello(wire::ROLE_ACTOR, "actor-0", 1, "Test-v0", 4), "obs_dim differs");
+  expect_refused(hello(wire::ROLE_ACTOR, "actor-0", 1, "Test-v0", kObs, 1), "act_dim differs");
+  wire::Envelope future = hello(wire::ROLE_ACTOR, "actor-0");
+  future.mutable_hello()->set_protocol_version(wire::PROTOCOL_VERSION + 1);
+  expect_refused(future, "protocol version differs");
+  wire::Envelope sac = hello(wire::ROLE_ACTOR, "actor-0");
+  sac.mutable_hello()->set_algo("sac");
+  expect_refused(sac, "algo differs");
+  expect_refused(hello(wire::ROLE_LEARNER, "actor-0"), "role differs");
+  expect_refused(hello(wire::ROLE_ACTOR, ""), "peer_id");
+  EXPECT_TRUE(eventually(*server, [](const ReplayServerStats& s) { return s.refusals[Refusal::kIncompatible] == 7; }));
+  // None of them was accepted: Transitions are still told to say Hello first.
+  actor.send(transitions(1, numbered(0, 2)));
+  EXPECT_EQ(actor.hello_reply().reason(), "send Hello first");
+}
+
+TEST(ReplayServer, StoresTransitionsAndAcksThemInOrder) {
+  Connected c(config());
+  for (int s = 1; s <= 5; ++s) c.actor.send(transitions(s, numbered(10 * s, 10)));
+  for (int s = 1; s <= 5; ++s) {
+    const wire::InsertAck ack = c.actor.ack();
+    EXPECT_EQ(ack.sequence(), static_cast<uint64_t>(s));
+    EXPECT_TRUE(ack.accepted()) << ack.error();
+  }
+  EXPECT_TRUE(eventually(*c.server, [](const ReplayServerStats& s) { return s.size == 50 && s.inserted == 50; }));
+}
+
+TEST(ReplayServer, SampleRepliesHaveTheRightShapesAndStoredContent) {
+  Connected c(config());
+  c.actor.send(transitions(1, numbered(0, 20)));
+  ASSERT_TRUE(c.actor.ack().accepted());
+  c.learner.send(sample_request(7, 64));
+  const wire::SampleReply reply = c.learner.sample_reply();
+  EXPECT_EQ(reply.request_id(), 7u);
+  EXPECT_TRUE(reply.error().empty()) << reply.error();
+  ASSERT_EQ(reply.count(), 64u);
+  EXPECT_EQ(reply.obs().size(), 64u * kObs * sizeof(float));
+  EXPECT_EQ(reply.terminated().size(), 64u);
+  TransitionBatch batch;
+  ASSERT_EQ(wire::decode(reply, kObs, kAct, &batch), "");
+  for (int i = 0; i < 64; ++i) {
+    const float id = batch.obs(0, i);
+    ASSERT_TRUE(id >= 0 && id < 20 && id == std::floor(id)) << id;
+    EXPECT_EQ(batch.obs(2, i), id);
+    EXPECT_EQ(batch.action(1, i), -id);
+    EXPECT_EQ(batch.reward(i), 10 * id);
+    EXPECT_EQ(batch.next_obs(0, i), id + 0.5f);
+    EXPECT_EQ(batch.terminated(i), static_cast<int>(id) % 3 == 0 ? 1.0f : 0.0f);
+  }
+  const wire::ReplayStats& stats = reply.stats();
+  EXPECT_EQ(stats.size(), 20u);
+  EXPECT_EQ(stats.capacity(), 1000u);
+  EXPECT_EQ(stats.inserted(), 20u);
+  EXPECT_EQ(stats.sampled(), 64u);
+  ASSERT_EQ(stats.actors_size(), 1);
+  EXPECT_EQ(stats.actors(0).peer_id(), "actor-0");
+  EXPECT_EQ(stats.actors(0).transitions(), 20u);
+  EXPECT_EQ(stats.actors(0).env_steps(), 20u);
+}
+
+TEST(ReplayServer, AnswersPipelinedRequestsInOrder) {
+  Connected c(config());
+  c.actor.send(transitions(1, numbered(0, 10)));
+  ASSERT_TRUE(c.actor.ack().accepted());
+  for (uint64_t id = 100; id < 120; ++id) c.learner.send(sample_request(id, 8 + static_cast<uint32_t>(id % 4)));
+  for (uint64_t id = 100; id < 120; ++id) {
+    const wire::SampleReply reply = c.learner.sample_reply();
+    EXPECT_EQ(reply.request_id(), id);
+    EXPECT_EQ(reply.count(), 8 + id % 4);
+  }
+}
+
+TEST(ReplayServer, HoldsSamplesUntilTheMinSizeThenKeepsTheRatio) {
+  // min 100, 1 sample per insert, error buffer 64: offset 100, min_diff 36, max_diff 164.
+  Connected c(config(/*min_size=*/100, /*samples_per_insert=*/1, /*error_buffer=*/64));
+  for (uint64_t id = 1; id <= 3; ++id) c.learner.send(sample_request(id, 32));
+  EXPECT_FALSE(c.learner.receive(100ms)) << "nothing may be sampled below the min size";
+  for (int s = 1; s <= 9; ++s) c.actor.send(transitions(s, numbered(10 * s, 10)));
+  for (int s = 1; s <= 9; ++s) ASSERT_TRUE(c.actor.ack().accepted());
+  EXPECT_FALSE(c.learner.receive(100ms)) << "90 stored, still below 100";
+  c.actor.send(transitions(10, numbered(100, 10)));  // diff = 100
+  ASSERT_TRUE(c.actor.ack().accepted());
+  // 100 - 32 = 68 >= 36 and 68 - 32 = 36 >= 36: two batches; a third would leave 4 < 36.
+  EXPECT_EQ(c.learner.sample_reply().request_id(), 1u);
+  EXPECT_EQ(c.learner.sample_reply().request_id(), 2u);
+  EXPECT_FALSE(c.learner.receive(100ms)) << "the third batch must wait for 32 more inserts";
+  c.actor.send(transitions(11, numbered(200, 32)));  // diff 36 + 32 = 68
+  ASSERT_TRUE(c.actor.ack().accepted());
+  EXPECT_EQ(c.learner.sample_reply().request_id(), 3u);
+  // Now the actor runs ahead: inserts are allowed while diff <= 164, so from diff 36 batches of 40 land at
+  // 36, 76, 116, 156 and the fifth (at 196) is held: its ack waits for the learner.
+  for (int s = 12; s <= 16; ++s) c.actor.send(transitions(s, numbered(300 + 40 * s, 40)));
+  for (int s = 12; s <= 15; ++s) EXPECT_EQ(c.actor.ack().sequence(), static_cast<uint64_t>(s));
+  EXPECT_FALSE(c.actor.receive(150ms)) << "the fifth insert must be held by the limiter";
+  EXPECT_TRUE(eventually(*c.server, [](const ReplayServerStats& s) { return s.held_inserts == 1; }));
+  c.learner.send(sample_request(4, 32));  // diff 196 - 32 = 164: the held insert may land
+  EXPECT_EQ(c.learner.sample_reply().request_id(), 4u);
+  EXPECT_EQ(c.actor.ack().sequence(), 16u);
+  const ReplayServerStats s = c.server->stats();
+  EXPECT_GT(s.insert_wait_s, 0.1);
+  EXPECT_GT(s.sample_wait_s, 0.1);
+}
+
+TEST(ReplayServer, RefusesBadInputCountsItAndKeepsServingAWellFormedActor) {
+  zmq::context_t context(1);
+  RunningServer server(config());
+  Peer good(context, server->actor_endpoint(), "good");
+  Peer bad(context, server->actor_endpoint(), "bad");
+  Peer stranger(context, server->actor_endpoint(), "stranger");
+  Peer learner(context, server->learner_endpoint(), "learner");
+  good.send(hello(wire::ROLE_ACTOR, "good"));
+  ASSERT_TRUE(good.hello_reply().accepted());
+  bad.send(hello(wire::ROLE_ACTOR, "bad"));
+  ASSERT_TRUE(bad.hello_reply().accepted());
+  learner.send(hello(wire::ROLE_LEARNER, "learner"));
+  ASSERT_TRUE(learner.hello_reply().accepted());
+
+  uint64_t good_sequence = 0;
+  auto good_batch = [&] {
+    ++good_sequence;
+    good.send(transitions(good_sequence, numbered(static_cast<int>(good_sequence), 4)));
+    const wire::InsertAck ack = good.ack();
+    EXPECT_EQ(ack.sequence(), good_sequence);
+    EXPECT_TRUE(ack.accepted()) << ack.error();
+  };
+  uint64_t bad_sequence = 0;
+  // Sends a malformed Transitions from the known bad actor and expects its refusal naming the problem.
+  auto expect_bad = [&](const std::function<void(wire::Transitions*)>& spoil, const std::string& needle) {
+    wire::Envelope e = transitions(++bad_sequence, numbered(0, 4));
+    spoil(e.mutable_transitions());
+    bad.send(e);
+    const wire::InsertAck ack = bad.ack();
+    EXPECT_FALSE(ack.accepted());
+    EXPECT_EQ(ack.sequence(), bad_sequence);
+    EXPECT_NE(ack.error().find(needle), std::string::npos) << ack.error();
+    good_batch();
+  };
+
+  good_batch();
+  // Random bytes from a peer that never said Hello: refused, counted, not answered.
+  Rng rng(5);
+  std::string garbage(1000, '\0');
+  for (auto& ch : garbage) ch = static_cast<char>(rng.below(256));
+  stranger.send_frames({garbage});
+  good_batch();
+  // A known actor's messages that do not parse are answered with an InsertAck for sequence 0.
+  const std::string valid = wire::serialize(transitions(99, numbered(0, 4)));
+  bad.send_frames({valid.substr(0, valid.size() / 2)});
+  EXPECT_FALSE(bad.ack().accepted());
+  good_batch();
+  bad.send_frames({std::string(wire::kMaxMessageBytes + 1, 'x')});
+  EXPECT_NE(bad.ack().error().find("exceeds"), std::string::npos);
+  good_batch();
+  bad.send_frames({valid, valid});  // 3 frames at the ROUTER
+  EXPECT_NE(bad.ack().error().find("frame"), std::string::npos);
+  good_batch();
+  expect_bad([](wire::Transitions* t) { t->mutable_obs()->resize(4 * 4 * sizeof(float)); }, "obs has 64 bytes");
+  expect_bad([](wire::Transitions* t) {
+    const float nan = std::nanf("");
+    t->mutable_reward()->replace(4, sizeof nan, reinterpret_cast<const char*>(&nan), sizeof nan);
+  }, "not finite");
+  expect_bad([](wire::Transitions* t) { (*t->mutable_terminated())[2] = 2; }, "is not 0 or 1");
+  expect_bad([](wire::Transitions* t) {
+    t->set_count(0);
+    t->clear_obs(), t->clear_action(), t->clear_reward(), t->clear_next_obs(), t->clear_terminated(), t->clear_truncated();
+  }, "count 0");
+  // A duplicate sequence.
+  wire::Envelope again = transitions(1, numbered(0, 4));
+  good.send(again);
+  const wire::InsertAck stale = good.ack();
+  EXPECT_FALSE(stale.accepted());
+  EXPECT_NE(stale.error().find("duplicate"), std::string::npos) << stale.error();
+  good_batch();
+  // Transitions before Hello.
+  stranger.send(transitions(1, numbered(0, 4)));
+  EXPECT_EQ(stranger.hello_reply().reason(), "send Hello first");
+  good_batch();
+  // A body the socket does not take, on either socket.
+  bad.send(sample_request(1, 4));
+  EXPECT_NE(bad.ack().error().find("sample_request"), std::string::npos);
+  learner.send(transitions(1, numbered(0, 4)));
+  EXPECT_NE(learner.sample_reply().error().find("transitions"), std::string::npos);
+  // A SampleRequest for nothing, or for more than the limiter's window allows.
+  learner.send(sample_request(42, 0));
+  wire::SampleReply refused = learner.sample_reply();
+  EXPECT_EQ(refused.request_id(), 42u);
+  EXPECT_EQ(refused.count(), 0u);
+  EXPECT_NE(refused.error().find("batch_size 0"), std::string::npos) << refused.error();
+  learner.send(sample_request(43, 3'000'000));
+  EXPECT_NE(learner.sample_reply().error().find("batch_size 3000000"), std::string::npos);
+  good_batch();
+  // And the learner is still served from the good actor's data.
+  learner.send(sample_request(44, 16));
+  EXPECT_EQ(learner.sample_reply().count(), 16u);
+
+  ASSERT_TRUE(eventually(*server, [](const ReplayServerStats& st) { return st.sampled == 16; }));
+  const ReplayServerStats s = server->stats();
+  EXPECT_EQ(s.size, 4 * static_cast<int64_t>(good_sequence));
+  EXPECT_EQ(s.refusals[Refusal::kUnparsable], 2u);  // the stranger's garbage and the truncated message
+  EXPECT_EQ(s.refusals[Refusal::kOversized], 1u);
+  EXPECT_EQ(s.refusals[Refusal::kFraming], 1u);
+  EXPECT_EQ(s.refusals[Refusal::kBadBatch], 4u);
+  EXPECT_EQ(s.refusals[Refusal::kOutOfOrder], 1u);
+  EXPECT_EQ(s.refusals[Refusal::kNoHello], 1u);
+  EXPECT_EQ(s.refusals[Refusal::kWrongBody], 2u);
+  EXPECT_EQ(s.refusals[Refusal::kBadRequest], 2u);
+  EXPECT_EQ(s.refusals.total, 14u);
+  EXPECT_EQ(s.lost_batches, 0u) << "refused batches consumed their sequence numbers: no gaps";
+}
+
+TEST(ReplayServer, AFloodOfGarbageIsLoggedAtALimitedRate) {
+  auto lines = std::make_shared<std::ostringstream>();
+  auto log = std::make_shared<spdlog::logger>("flood", std::make_shared<spdlog::sinks::ostream_sink_mt>(*lines));
+  zmq::context_t context(1);
+  RunningServer server(config(), log);
+  Peer stranger(context, server->actor_endpoint(), "stranger");
+  for (int i = 0; i < 500; ++i) stranger.send_frames({"garbage"});
+  EXPECT_TRUE(eventually(*server, [](const ReplayServerStats& s) { return s.refusals.total == 500; }));
+  server.stop();
+  const std::string text = lines->str();
+  const auto count = std::count(text.begin(), text.end(), '\n');
+  EXPECT_LT(count, 10) << text;
+  EXPECT_NE(text.find("stranger"), std::string::npos) << "the log names the peer";
+}
+
+TEST(ReplayServer, CountsGapsResetsOnANewIncarnationAndReportsEpisodesOnce) {
+  Connected c(config());
+  c.actor.send(transitions(1, numbered(0, 4)));
+  ASSERT_TRUE(c.actor.ack().accepted());
+  wire::Envelope late = transitions(5, numbered(4, 4));  // 2, 3 and 4 never arrived
+  late.mutable_transitions()->add_episodes()->set_episode_return(123);
+  c.actor.send(late);
+  ASSERT_TRUE(c.actor.ack().accepted());
+  c.learner.send(sample_request(1, 4));
+  const wire::ReplayStats first = c.learner.sample_reply().stats();
+  EXPECT_EQ(first.lost_batches(), 3u);
+  ASSERT_EQ(first.actors_size(), 1);
+  EXPECT_EQ(first.actors(0).lost_batches(), 3u);
+  ASSERT_EQ(first.actors(0).recent_episodes_size(), 1);
+  EXPECT_EQ(first.actors(0).recent_episodes(0).episode_return(), 123);
+  c.learner.send(sample_request(2, 4));
+  EXPECT_EQ(c.learner.sample_reply().stats().actors(0).recent_episodes_size(), 0) << "each episode once";
+  // The actor restarts (new incarnation): its sequence starts again at 1.
+  c.actor.send(hello(wire::ROLE_ACTOR, "actor-0", 2));
+  ASSERT_TRUE(c.actor.hello_reply().accepted());
+  c.actor.send(transitions(1, numbered(8, 4)));
+  EXPECT_TRUE(c.actor.ack().accepted());
+}
+
+TEST(ReplayServer, RestartsFromASnapshotWithTheSameTransitionsAndCountsWhatWasLost) {
+  const auto dir = std::filesystem::temp_directory_path() / ("es_replay_server_test_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  ReplayServerConfig c = config();
+  c.snapshot_path = (dir / "replay.snap").string();
+  {
+    Connected first(c);
+    for (int s = 1; s <= 6; ++s) first.actor.send(transitions(s, numbered(10 * s, 10)));
+    for (int s = 1; s <= 6; ++s) ASSERT_TRUE(first.actor.ack().accepted());
+    first.learner.send(sample_request(1, 8));
+    first.learner.sample_reply();
+    first.server.stop();
+    first.server->snapshot();
+    EXPECT_EQ(first.server->stats().snapshots, 1u);
+  }
+  c.restore = true;
+  zmq::context_t context(1);
+  RunningServer second(c);
+  const ReplayServerStats s = second->stats();
+  EXPECT_EQ(s.size, 60);
+  EXPECT_EQ(s.inserted, 60);
+  EXPECT_EQ(s.sampled, 8u);
+  // The actor carries on with its next sequence, as after any replay restart: first it is told to say Hello.
+  Peer actor(context, second->actor_endpoint(), "actor-0");
+  actor.send(transitions(9, numbered(90, 10)));
+  EXPECT_EQ(actor.hello_reply().reason(), "send Hello first");
+  actor.send(hello(wire::ROLE_ACTOR, "actor-0", 1));
+  ASSERT_TRUE(actor.hello_reply().accepted());
+  actor.send(transitions(10, numbered(100, 10)));
+  EXPECT_TRUE(actor.ack().accepted());
+  // The snapshot remembered sequence 6, so 7, 8 (never sent here) and 9 (refused before the Hello) are lost.
+  EXPECT_TRUE(eventually(*second, [](const ReplayServerStats& st) { return st.size == 70 && st.lost_batches == 3; }));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(ReplayServer, RefusesARestoreWithoutASnapshot) {
+  ReplayServerConfig c = config();
+  c.snapshot_path = "/nonexistent/replay.snap";
+  c.restore = true;
+  try {
+    ReplayServer server(c, quiet_logger());
+    FAIL() << "restored from nothing";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/replay.snap"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace es

@@ -1,0 +1,153 @@
+#include "replay/snapshot.h"
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <numeric>
+
+#include "proto/wire.h"
+#include "tests/replay/test_util.h"
+
+namespace es {
+namespace {
+
+using test::numbered;
+
+std::string temp_path(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() / ("es_snapshot_test_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  return (dir / name).string();
+}
+
+ReplayShape shape(int64_t capacity = 8) {
+  return {.env_id = "Test-v0", .obs_dim = 3, .act_dim = 2, .capacity = capacity,
+          .limiter = {.min_size_to_sample = 2, .samples_per_insert = 4, .error_buffer = 64}};
+}
+
+// A state with wrapped contents (13 transitions into 8 slots) and every counter set.
+ReplayState filled_state() {
+  ReplayState s(shape());
+  s.buffer.add(numbered(0, 5));
+  s.buffer.add(numbered(5, 8));
+  s.limiter.inserted(13);
+  s.limiter.sampled(40);
+  ActorRecord* a = s.actors.hello("rid-a", wire::make_hello({.role = wire::ROLE_ACTOR, .peer_id = "actor-a"}, 7),
+                                  std::chrono::steady_clock::now());
+  s.actors.advance(*a, 1);
+  s.actors.advance(*a, 3);
+  s.refusals.add(Refusal::kBadBatch);
+  s.refusals.add(Refusal::kBadBatch);
+  s.refusals.add(Refusal::kFraming);
+  s.sampled = 40;
+  s.insert_wait_s = 1.5;
+  s.sample_wait_s = 2.5;
+  return s;
+}
+
+TransitionBatch contents(const RingBuffer& b) {
+  std::vector<int64_t> all(static_cast<size_t>(b.size()));
+  std::iota(all.begin(), all.end(), 0);
+  TransitionBatch out;
+  b.gather(all, &out);
+  return out;
+}
+
+void expect_refused(const std::string& path, const ReplayShape& s, const std::string& needle) {
+  try {
+    read_snapshot(path, s);
+    FAIL() << "snapshot accepted; expected an error containing '" << needle << "'";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << "the error names the file: " << e.what();
+  }
+}
+
+TEST(Snapshot, RoundTripsAWrappedBufferAndEveryCounter) {
+  const std::string path = temp_path("round_trip.snap");
+  const ReplayState original = filled_state();
+  write_snapshot(path, original);
+  EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
+  ReplayState restored = read_snapshot(path, shape());
+  EXPECT_EQ(restored.buffer.size(), 8);
+  EXPECT_EQ(restored.buffer.total_added(), 13);
+  const TransitionBatch a = contents(original.buffer), b = contents(restored.buffer);
+  EXPECT_EQ(a.obs, b.obs);
+  EXPECT_EQ(a.action, b.action);
+  EXPECT_EQ(a.reward, b.reward);
+  EXPECT_EQ(a.next_obs, b.next_obs);
+  EXPECT_EQ(a.terminated, b.terminated);
+  EXPECT_EQ(a.truncated, b.truncated);
+  EXPECT_EQ(b.reward(0), 50.0f) << "oldest first: transitions 5..12 survive";
+  EXPECT_EQ(restored.limiter.inserts(), 13);
+  EXPECT_EQ(restored.limiter.samples(), 40);
+  ASSERT_NE(restored.actors.find("rid-a"), nullptr);
+  EXPECT_EQ(restored.actors.find("rid-a")->last_sequence, 3u);
+  EXPECT_EQ(restored.actors.lost_batches(), 1u);
+  EXPECT_EQ(restored.refusals.total, 3u);
+  EXPECT_EQ(restored.refusals[Refusal::kBadBatch], 2u);
+  EXPECT_EQ(restored.sampled, 40u);
+  EXPECT_EQ(restored.insert_wait_s, 1.5);
+  EXPECT_EQ(restored.sample_wait_s, 2.5);
+  // The restored ring keeps overwriting the oldest.
+  restored.buffer.add(numbered(13, 1));
+  EXPECT_EQ(contents(restored.buffer).reward(0), 60.0f);
+}
+
+TEST(Snapshot, RefusesACorruptByte) {
+  const std::string path = temp_path("corrupt.snap");
+  write_snapshot(path, filled_state());
+  {
+    std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(static_cast<std::streamoff>(std::filesystem::file_size(path) / 2));
+    f.put('\x5a');
+  }
+  expect_refused(path, shape(), "checksum");
+}
+
+TEST(Snapshot, RefusesATruncatedFile) {
+  const std::string path = temp_path("truncated.snap");
+  write_snapshot(path, filled_state());
+  std::filesystem::resize_file(path, std::filesystem::file_size(path) - 10);
+  expect_refused(path, shape(), "truncated");
+}
+
+TEST(Snapshot, RefusesAForeignFileOtherDimensionsEnvOrCapacity) {
+  const std::string path = temp_path("shape.snap");
+  write_snapshot(path, filled_state());
+  ReplayShape other_obs = shape();
+  other_obs.obs_dim = 4;
+  expect_refused(path, other_obs, "obs 3 / act 2");
+  ReplayShape other_env = shape();
+  other_env.env_id = "Other-v0";
+  expect_refused(path, other_env, "env 'Test-v0'");
+  expect_refused(path, shape(4), "holds 8 transitions; capacity is 4");
+  EXPECT_EQ(read_snapshot(path, shape(100)).buffer.size(), 8) << "a larger capacity takes a smaller snapshot";
+  const std::string foreign = temp_path("foreign.snap");
+  write_framed_file(foreign, "ESCKPT", kSnapshotVersion, "not a replay");
+  expect_refused(foreign, shape(), "wrong magic");
+  write_framed_file(foreign, "ESREPLAY", kSnapshotVersion + 1, "from the future");
+  expect_refused(foreign, shape(), "format version");
+  expect_refused(temp_path("missing.snap"), shape(), "cannot open");
+}
+
+TEST(Snapshot, RefusesTrailingBytes) {
+  const std::string path = temp_path("trailing.snap");
+  write_snapshot(path, filled_state());
+  const std::string payload = read_framed_file(path, "ESREPLAY", kSnapshotVersion) + "extra";
+  write_framed_file(path, "ESREPLAY", kSnapshotVersion, payload);
+  expect_refused(path, shape(), "left over");
+}
+
+TEST(Snapshot, AnEmptyReplayRoundTrips) {
+  const std::string path = temp_path("empty.snap");
+  write_snapshot(path, ReplayState(shape()));
+  const ReplayState restored = read_snapshot(path, shape());
+  EXPECT_EQ(restored.buffer.size(), 0);
+  EXPECT_EQ(restored.actors.size(), 0u);
+}
+
+}  // namespace
+}  // namespace es
