@@ -39,7 +39,7 @@ std::optional<int> parse_command_line(CLI::App& app, TrainConfig& config, int ar
   try {
     app.parse(args);
     finalize(config);
-    env::make_env(config.env, {.model_dir = config.model_dir, .contact_forces = config.contact_forces});
+    env::make_env(config.env, env_options(config));
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::CallForAllHelp& e) {

@@ -19,6 +19,8 @@ class CriticEnsemble {
   CriticEnsemble(int obs_dim, int act_dim, int critics, const std::vector<int>& hidden, float lr, Rng& init_rng);
 
   int size() const { return static_cast<int>(critics_.size()); }
+  const nn::Mlp& critic(int k) const { return critics_[k]; }
+  const nn::Mlp& target(int k) const { return targets_[k]; }
 
   // next_value (1 x B) = min − α·std over the target critics at (s', a') — over all K, or over `subset` (REDQ's
   // random M) when it is not empty. Returns the batch's ensemble disagreement (mean std over all K).

@@ -64,4 +64,8 @@ void finalize(TrainConfig& c) {
   c.td3.es.sample_std = !c.es_population_std;
 }
 
+env::EnvOptions env_options(const TrainConfig& c) {
+  return {.model_dir = c.model_dir, .contact_forces = c.contact_forces};
+}
+
 }  // namespace es

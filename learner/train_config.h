@@ -38,5 +38,7 @@ struct TrainConfig {
 void add_train_flags(CLI::App& app, TrainConfig& config);
 // Checks cross-field constraints and fills derived fields; throws std::invalid_argument naming the flag.
 void finalize(TrainConfig& config);
+// The options every env of the run is made with.
+env::EnvOptions env_options(const TrainConfig& config);
 
 }  // namespace es

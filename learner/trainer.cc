@@ -11,10 +11,6 @@ namespace {
 
 constexpr CheckpointFormat kCheckpoint{"ESTRAIN", 1};
 
-env::EnvOptions env_options(const TrainConfig& c) {
-  return {.model_dir = c.model_dir, .contact_forces = c.contact_forces};
-}
-
 }  // namespace
 
 // The learner's current actor as a PolicySource; its version is the update count + 1 (1 = initial weights).

@@ -1,0 +1,130 @@
+// es-actor: one actor of a distributed run. It steps its own env with the newest weights es-learner published
+// and sends its transitions to es-replay, until SIGTERM (or --max-steps). It takes the same training flags as
+// every process of the run (es-launch passes them all alike) and uses those that concern acting: env, model,
+// seed and exploration noise. Its policy's shape comes with the weights, so it needs no --hidden.
+//
+// Random actions: the actor acts uniformly at random until the learner publishes weights it has trained, which
+// it begins once the fleet has taken --start-steps env steps, so the fleet's random warm-up is --start-steps in
+// all however many actors share it, and an actor that joins later acts with the current weights at once.
+
+#include <spdlog/sinks/stdout_color_sinks.h>
+
+#include <chrono>
+
+#include "actor/actor_loop.h"
+#include "actor/replay_sink.h"
+#include "actor/weight_subscriber.h"
+#include "learner/command_line.h"
+
+namespace {
+
+// Actor i's random streams are stream kActorStreams + i of the run seed, apart from es-train's and the learner's.
+constexpr uint64_t kActorStreams = 1000;
+
+struct ActorFlags {
+  std::string replay = "tcp://127.0.0.1:5555";
+  std::string learner = "tcp://127.0.0.1:5557";
+  int actor_id = 0;
+  int window = 4;
+  // Small batches keep the weight lag short: while the replay's limiter holds actors back, every actor's window of
+  // batches waits there (on Hopper with 2 actors and a window of 4, 16 per message measured ~190 updates of lag, 64
+  // ~700), and on loopback or a LAN the extra messages cost nothing that shows.
+  int transitions_per_message = 16;
+  int64_t max_steps = 0;
+  double replay_timeout_s = 5;
+  double status_every_s = 10;
+};
+
+void add_actor_flags(CLI::App& app, ActorFlags& f) {
+  // Endpoints and ids differ per process, so they stay out of config files.
+  app.add_option("--replay", f.replay, "es-replay's actor endpoint")->capture_default_str()->configurable(false);
+  app.add_option("--learner", f.learner, "es-learner's weights endpoint")->capture_default_str()->configurable(false);
+  app.add_option("--actor-id", f.actor_id, "This actor's number: its peer id is actor-<id>, its seed stream 1000+id")
+      ->capture_default_str()->configurable(false)->check(CLI::NonNegativeNumber);
+  app.add_option("--window", f.window, "Unacknowledged batches in flight before the actor blocks")
+      ->capture_default_str()->check(CLI::Range(1, 64));
+  app.add_option("--transitions-per-message", f.transitions_per_message, "Transitions per Transitions message")
+      ->capture_default_str()->check(CLI::Range(1, 4096));
+  app.add_option("--max-steps", f.max_steps, "Stop after this many env steps (0: run until SIGTERM)")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
+  app.add_option("--replay-timeout", f.replay_timeout_s, "Seconds without an ack before the replay is presumed gone")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--status-every", f.status_every_s, "Seconds between status lines on stderr")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  es::TrainConfig config;
+  ActorFlags flags;
+  CLI::App app{"es-actor: one actor of a distributed es-rl run (see es-launch)"};
+  es::add_train_flags(app, config);
+  add_actor_flags(app, flags);
+  if (const auto exit_code = es::parse_command_line(app, config, argc, argv, "es-actor")) return *exit_code;
+  const std::string peer_id = "actor-" + std::to_string(flags.actor_id);
+  auto log = std::make_shared<spdlog::logger>(peer_id, std::make_shared<spdlog::sinks::stderr_color_sink_mt>());
+  log->flush_on(spdlog::level::info);
+  try {
+    const std::atomic<bool>& stop = es::stop_on_signals();
+    zmq::context_t context(1);
+    auto env = es::env::make_env(config.env, es::env_options(config));
+    const es::env::EnvSpec spec = env->spec();
+    const es::wire::Identity me{.role = es::wire::ROLE_ACTOR,
+                                .peer_id = peer_id,
+                                .env_id = config.env,
+                                .obs_dim = spec.obs_dim,
+                                .act_dim = spec.act_dim,
+                                .algo = config.algo};
+    es::ReplaySink sink(context, flags.replay, me,
+                        {.window = flags.window, .connection = {.silence_s = flags.replay_timeout_s}}, log, stop);
+    es::WeightSubscriber weights(context, flags.learner, me, log);
+    log->info("{} on {}: transitions to es-replay at {}, weights from es-learner at {}", peer_id, config.env,
+              flags.replay, flags.learner);
+    sink.connect();
+    if (!weights.wait_first(1.0)) log->info("waiting for weights from es-learner at {}", flags.learner);
+    while (!stop.load() && !weights.wait_first(1.0)) {
+    }
+    if (stop.load()) return 0;
+
+    es::ExplorationConfig exploration = config.exploration;
+    exploration.start_steps = 0;  // random until trained weights arrive (see the top of this file)
+    es::ActorLoop actor(std::move(env),
+                        es::Policy(es::policy_spec_from_widths(weights.layer_widths(), spec.act_dim),
+                                   es::ActionBox(spec.action_low, spec.action_high)),
+                        exploration, es::Rng::derive(config.seed, kActorStreams + flags.actor_id).next_u64(),
+                        flags.transitions_per_message);
+    int64_t episodes = 0;
+    double last_return = 0;
+    const auto status = [&] {
+      const es::ReplaySinkCounters& c = sink.counters();
+      log->info("{} env steps, {} episodes (last return {:.1f}), policy version {}, {} batches acked, {} lost, "
+                "{} refused, ack wait {:.1f} s, {} weights refused",
+                actor.steps(), episodes, last_return, actor.policy_version(), c.acked, c.lost, c.refused,
+                c.ack_wait_s, weights.refused());
+    };
+    const auto status_every = std::chrono::duration<double>(flags.status_every_s);
+    auto next_status = std::chrono::steady_clock::now() + status_every;
+    while (!stop.load(std::memory_order_relaxed) && (flags.max_steps == 0 || actor.steps() < flags.max_steps)) {
+      weights.poll();
+      if (weights.learner_updates() > 0 && actor.sync(weights)) sink.set_policy_version(actor.policy_version());
+      if (const auto end = actor.step(sink)) {
+        ++episodes;
+        last_return = end->episode_return;
+      }
+      if (std::chrono::steady_clock::now() >= next_status) {
+        status();
+        next_status += std::chrono::duration_cast<std::chrono::steady_clock::duration>(status_every);
+      }
+    }
+    if (!stop.load()) {  // --max-steps: hand over the rest and wait for its acks; on SIGTERM leave at once
+      actor.flush(sink);
+      sink.drain(/*timeout_s=*/5.0);
+    }
+    status();
+    return 0;
+  } catch (const std::exception& e) {
+    es::print_error("es-actor", e.what());
+    return 1;
+  }
+}

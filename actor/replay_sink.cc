@@ -1,0 +1,115 @@
+#include "actor/replay_sink.h"
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace es {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+}  // namespace
+
+ReplaySink::ReplaySink(zmq::context_t& context, std::string endpoint, const wire::Identity& me,
+                       ReplaySinkOptions options, std::shared_ptr<spdlog::logger> log, const std::atomic<bool>& stop)
+    : connection_(context, std::move(endpoint), me, options.connection, log),
+      options_(options),
+      log_(std::move(log)),
+      stop_(stop) {
+  if (options_.window < 1) throw std::invalid_argument("--window must be at least 1");
+}
+
+void ReplaySink::connect() {
+  while (!connection_.in_session() && !stop_.load(std::memory_order_relaxed)) pump(0.1);
+}
+
+bool ReplaySink::pump(double timeout_s) {
+  switch (connection_.receive(timeout_s, !in_flight_.empty(), &reply_)) {
+    case ReplayConnection::Event::kNothing:
+      return false;
+    case ReplayConnection::Event::kMessage:
+      if (reply_.has_insert_ack()) on_ack(reply_.insert_ack());
+      else log_->warn("es-replay sent an actor a message of body {}", static_cast<int>(reply_.body_case()));
+      return true;
+    case ReplayConnection::Event::kFreshSession:
+      if (!in_flight_.empty()) {
+        log_->warn("{} unacknowledged batches were lost with the old replay", in_flight_.size());
+        counters_.lost += static_cast<int64_t>(in_flight_.size());
+        in_flight_.clear();
+      }
+      return true;
+    case ReplayConnection::Event::kResumedSession:
+      return true;
+  }
+  return false;
+}
+
+void ReplaySink::on_ack(const wire::InsertAck& ack) {
+  const auto it = std::find_if(in_flight_.begin(), in_flight_.end(),
+                               [&](const InFlight& f) { return f.sequence == ack.sequence(); });
+  if (it == in_flight_.end()) return;  // a batch already written off
+  if (ack.accepted()) {
+    ++counters_.acked;
+    counters_.transitions_acked += it->transitions;
+  } else {
+    ++counters_.refused;
+    log_->warn("es-replay refused batch {}: {}", ack.sequence(), ack.error());
+  }
+  in_flight_.erase(it);
+}
+
+void ReplaySink::add_episodes(const TransitionBatch& b, wire::Transitions* msg) {
+  msg->clear_episodes();
+  for (Eigen::Index i = 0; i < b.size(); ++i) {
+    episode_return_ += b.reward(i);
+    ++episode_length_;
+    const bool terminated = b.terminated(i) != 0.0f;
+    if (!terminated && b.truncated(i) == 0.0f) continue;
+    wire::EpisodeStat* e = msg->add_episodes();
+    e->set_episode_return(episode_return_);
+    e->set_length(static_cast<uint32_t>(episode_length_));
+    e->set_terminated(terminated);
+    episode_return_ = 0;
+    episode_length_ = 0;
+  }
+}
+
+void ReplaySink::add(const TransitionBatch& batch) {
+  env_steps_ += batch.size();
+  wire::Transitions& msg = *message_.mutable_transitions();
+  wire::encode(batch, &msg);
+  add_episodes(batch, &msg);
+  msg.set_env_steps(static_cast<uint64_t>(env_steps_));
+  msg.set_policy_version(policy_version_);
+  while (pump(0)) {
+  }
+  // Until it is sent: a replay that goes away at the moment of sending is waited for like a full window.
+  for (;;) {
+    const auto start = Clock::now();
+    bool waited = false;
+    while (!connection_.in_session() || in_flight() >= options_.window) {
+      if (stop_.load(std::memory_order_relaxed)) {
+        if (waited) counters_.ack_wait_s += seconds_since(start);
+        ++counters_.dropped;
+        return;
+      }
+      waited = true;
+      pump(0.05);
+    }
+    if (waited) counters_.ack_wait_s += seconds_since(start);
+    msg.set_sequence(next_sequence_);
+    msg.set_ack_wait_s(counters_.ack_wait_s);
+    if (connection_.send(message_)) break;
+  }
+  in_flight_.push_back({next_sequence_++, batch.size()});
+  ++counters_.sent;
+}
+
+void ReplaySink::drain(double timeout_s) {
+  const auto start = Clock::now();
+  while (!in_flight_.empty() && seconds_since(start) < timeout_s) pump(0.05);
+}
+
+}  // namespace es

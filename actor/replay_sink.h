@@ -1,0 +1,80 @@
+#pragma once
+// An actor's TransitionSink over ZeroMQ: each add() sends one Transitions message to es-replay, which answers
+// with an InsertAck once the batch is stored. At most `window` batches are unacknowledged; add() blocks while
+// the window is full — the backpressure of a slow or rate-limited replay — and counts that time (ack_wait_s).
+//
+// Sequence numbers run 1, 2, 3… for the life of the process, across replay restarts, so the replay counts the
+// batches it never received. When the replay restarts, the unacknowledged batches are written off as lost and
+// the actor carries on; while it is away, add() blocks and the connection keeps saying Hello. Each batch carries
+// the actor's step count and the episodes that ended inside it, summed from its own rewards and flags (ActorLoop
+// reports an episode's end only after the batch holding its last step may have gone). Not thread-safe.
+
+#include <atomic>
+#include <cstdint>
+#include <deque>
+#include <memory>
+
+#include "actor/replay_connection.h"
+#include "common/seams.h"
+
+namespace es {
+
+struct ReplaySinkOptions {
+  int window = 4;  // unacknowledged batches in flight
+  ReplayConnectionOptions connection;
+};
+
+struct ReplaySinkCounters {
+  int64_t sent = 0;      // batches
+  int64_t acked = 0;     // batches the replay stored
+  int64_t refused = 0;   // batches the replay acknowledged with an error
+  int64_t lost = 0;      // batches in flight when the replay restarted
+  int64_t dropped = 0;   // batches given up unsent because the actor was stopping
+  int64_t transitions_acked = 0;
+  double ack_wait_s = 0;  // time add() spent blocked on a full window or an absent replay
+};
+
+class ReplaySink final : public TransitionSink {
+ public:
+  // stop: when it turns true, add() and drain() give up waiting and return.
+  ReplaySink(zmq::context_t& context, std::string endpoint, const wire::Identity& me, ReplaySinkOptions options,
+             std::shared_ptr<spdlog::logger> log, const std::atomic<bool>& stop);
+
+  // Blocks until the replay accepts this actor (or stop). Throws std::runtime_error when it refuses it.
+  void connect();
+  // Sends the batch, first waiting for room in the window. Throws like connect().
+  void add(const TransitionBatch& batch) override;
+  // Waits up to timeout_s for the acknowledgements still owed (at shutdown).
+  void drain(double timeout_s);
+
+  // The version of the weights acting from now on (0: random actions), reported with each batch.
+  void set_policy_version(uint64_t version) { policy_version_ = version; }
+  const ReplaySinkCounters& counters() const { return counters_; }
+  int in_flight() const { return static_cast<int>(in_flight_.size()); }
+
+ private:
+  // Handles at most one message arriving within timeout_s; false when none came.
+  bool pump(double timeout_s);
+  void on_ack(const wire::InsertAck& ack);
+  void add_episodes(const TransitionBatch& batch, wire::Transitions* msg);
+
+  ReplayConnection connection_;
+  ReplaySinkOptions options_;
+  std::shared_ptr<spdlog::logger> log_;
+  const std::atomic<bool>& stop_;
+
+  struct InFlight {
+    uint64_t sequence;
+    int64_t transitions;
+  };
+  std::deque<InFlight> in_flight_;  // in sequence order
+  uint64_t next_sequence_ = 1;
+  uint64_t policy_version_ = 0;
+  int64_t env_steps_ = 0;
+  double episode_return_ = 0;  // of the episode running at the end of the last batch
+  int64_t episode_length_ = 0;
+  ReplaySinkCounters counters_;
+  wire::Envelope message_, reply_;  // reused, so their buffers are allocated once
+};
+
+}  // namespace es

@@ -1,0 +1,82 @@
+#include "learner/replay_source.h"
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace es {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+}  // namespace
+
+ReplaySource::ReplaySource(zmq::context_t& context, std::string endpoint, const wire::Identity& me,
+                           ReplaySourceOptions options, std::shared_ptr<spdlog::logger> log)
+    : connection_(context, std::move(endpoint), me, options.connection, log),
+      options_(options),
+      log_(std::move(log)),
+      obs_dim_(me.obs_dim),
+      act_dim_(me.act_dim) {
+  if (options_.prefetch < 1) throw std::invalid_argument("--prefetch must be at least 1");
+}
+
+void ReplaySource::top_up(int batch_size) {
+  while (connection_.in_session() && static_cast<int>(in_flight_.size()) < options_.prefetch) {
+    wire::SampleRequest& r = *request_.mutable_sample_request();
+    r.set_request_id(next_request_);
+    r.set_batch_size(static_cast<uint32_t>(batch_size));
+    if (!connection_.send(request_)) return;
+    in_flight_.push_back(next_request_++);
+  }
+}
+
+bool ReplaySource::on_reply(wire::SampleReply* reply, int batch_size, TransitionBatch* out) {
+  const auto it = std::find(in_flight_.begin(), in_flight_.end(), reply->request_id());
+  if (it == in_flight_.end()) return false;  // written off with a replay that went away
+  in_flight_.erase(it);
+  if (reply->has_stats()) {
+    stats_.Swap(reply->mutable_stats());
+    has_stats_ = true;
+    for (const wire::ActorStats& a : stats_.actors())
+      episodes_.insert(episodes_.end(), a.recent_episodes().begin(), a.recent_episodes().end());
+  }
+  if (!reply->error().empty())
+    throw std::runtime_error("es-replay at " + connection_.endpoint() + " refused a request for " +
+                             std::to_string(batch_size) + " transitions: " + reply->error());
+  std::string error = reply->count() == static_cast<uint32_t>(batch_size)
+                          ? wire::decode(*reply, obs_dim_, act_dim_, out)
+                          : "count " + std::to_string(reply->count()) + ", requested " + std::to_string(batch_size);
+  if (!error.empty()) {
+    log_->warn("dropped a malformed sample from es-replay at {}: {}", connection_.endpoint(), error);
+    return false;
+  }
+  return true;
+}
+
+bool ReplaySource::next(int batch_size, TransitionBatch* out) {
+  const auto start = Clock::now();
+  bool got = false;
+  do {
+    top_up(batch_size);
+    const auto wait_start = Clock::now();
+    const auto event =
+        connection_.receive(std::max(0.0, options_.wait_s - seconds_since(start)), !in_flight_.empty(), &reply_);
+    wait_s_ += seconds_since(wait_start);
+    if (event == ReplayConnection::Event::kFreshSession) in_flight_.clear();
+    if (event == ReplayConnection::Event::kMessage) {
+      if (reply_.has_sample_reply()) got = on_reply(reply_.mutable_sample_reply(), batch_size, out);
+      else log_->warn("es-replay sent a learner a message of body {}", static_cast<int>(reply_.body_case()));
+    }
+  } while (!got && seconds_since(start) < options_.wait_s);
+  top_up(batch_size);  // the next batches are sampled while this one is used
+  return got;
+}
+
+void ReplaySource::take_episodes(std::vector<wire::EpisodeStat>* out) {
+  out->insert(out->end(), episodes_.begin(), episodes_.end());
+  episodes_.clear();
+}
+
+}  // namespace es

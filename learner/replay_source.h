@@ -1,0 +1,65 @@
+#pragma once
+// The learner's BatchSource over ZeroMQ: SampleRequests to es-replay, `prefetch` of them in flight, so the
+// learner never waits a round trip per batch — while it updates on one batch, the next ones are being sampled
+// and sent. Every reply carries the replay's counters (ReplayStats); the newest are kept, and the finished
+// episodes they report (each once) are collected for the learner.
+//
+// When the replay restarts, the requests it held are written off and as many are issued again; when it was only
+// slow (the same replay answers the Hello) they stay in flight. While it is away next() returns false after
+// waiting at most wait_s, so the learner's loop keeps running. Request ids are never reused, so no reply is
+// mistaken for another's. A refused request means this learner and the replay disagree (the batch size, the
+// prefetch): it throws. Not thread-safe.
+
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <vector>
+
+#include "actor/replay_connection.h"
+#include "common/seams.h"
+
+namespace es {
+
+struct ReplaySourceOptions {
+  int prefetch = 4;     // sample requests in flight
+  double wait_s = 0.1;  // the longest one next() call waits
+  ReplayConnectionOptions connection;
+};
+
+class ReplaySource final : public BatchSource {
+ public:
+  ReplaySource(zmq::context_t& context, std::string endpoint, const wire::Identity& me, ReplaySourceOptions options,
+               std::shared_ptr<spdlog::logger> log);
+
+  // Waits up to wait_s for a batch of batch_size (the same on every call). Throws std::runtime_error when the
+  // replay refuses this learner or a request.
+  bool next(int batch_size, TransitionBatch* out) override;
+
+  // The replay's counters from the newest reply; has_stats() is false before the first.
+  bool has_stats() const { return has_stats_; }
+  const wire::ReplayStats& stats() const { return stats_; }
+  // Moves the episodes reported since the last call into *out (appending).
+  void take_episodes(std::vector<wire::EpisodeStat>* out);
+  // Time next() spent waiting for replies, in all: the learner's idle time.
+  double wait_s() const { return wait_s_; }
+
+ private:
+  void top_up(int batch_size);
+  // Returns true when *out now holds a batch from the reply.
+  bool on_reply(wire::SampleReply* reply, int batch_size, TransitionBatch* out);
+
+  ReplayConnection connection_;
+  ReplaySourceOptions options_;
+  std::shared_ptr<spdlog::logger> log_;
+  int obs_dim_, act_dim_;
+
+  std::deque<uint64_t> in_flight_;  // request ids, oldest first
+  uint64_t next_request_ = 1;
+  bool has_stats_ = false;
+  wire::ReplayStats stats_;
+  std::vector<wire::EpisodeStat> episodes_;
+  double wait_s_ = 0;
+  wire::Envelope request_, reply_;  // reused, so their buffers are allocated once
+};
+
+}  // namespace es

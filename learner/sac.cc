@@ -1,0 +1,96 @@
+#include "learner/sac.h"
+
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+
+#include "common/policy.h"
+
+namespace es {
+
+Sac::Sac(int obs_dim, ActionBox box, SacConfig config, uint64_t seed)
+    : box_(std::move(box)),
+      config_(std::move(config)),
+      rng_(seed),
+      actor_(gaussian_policy_spec(obs_dim, box_.dim(), config_.hidden)),
+      actor_opt_(actor_.num_params(), {.lr = config_.actor_lr}),
+      critics_(obs_dim, box_.dim(), config_.critics, config_.hidden, config_.critic_lr, rng_),
+      log_alpha_(Vector::Constant(1, std::log(config_.initial_alpha))),
+      grad_log_alpha_(1),
+      alpha_opt_(1, {.lr = config_.alpha_lr}),
+      all_critics_(static_cast<size_t>(config_.critics)) {
+  if (config_.target_subset < 0 || config_.target_subset == 1 || config_.target_subset > config_.critics)
+    throw std::invalid_argument("sac: --target-subset must be 0 (all) or between 2 and --critics");
+  if (config_.policy_delay < 1) throw std::invalid_argument("sac: policy delay must be at least 1");
+  if (!(config_.initial_alpha > 0)) throw std::invalid_argument("sac: --initial-alpha must be positive");
+  if (config_.target_entropy == 0.0f) config_.target_entropy = -static_cast<float>(box_.dim());
+  actor_.init_default(rng_);
+  std::iota(all_critics_.begin(), all_critics_.end(), 0);
+}
+
+void random_subset(int m, Rng& rng, std::vector<int>* pool, std::vector<int>* out) {
+  out->clear();
+  const int n = static_cast<int>(pool->size());
+  for (int i = 0; i < m; ++i) {
+    const auto j = i + static_cast<int>(rng.below(static_cast<uint64_t>(n - i)));
+    std::swap((*pool)[i], (*pool)[j]);
+    out->push_back((*pool)[i]);
+  }
+}
+
+float Sac::alpha() const { return std::exp(log_alpha_[0]); }
+
+UpdateStats Sac::update(const TransitionBatch& batch) {
+  UpdateStats stats;
+  const float alpha = this->alpha();
+  const Eigen::Index b = batch.size();
+
+  // Critics: a' ~ π(s'), the entropy bonus inside the bootstrap, the ES penalty on the ensemble.
+  sample_tanh_gaussian(actor_.forward(batch.next_obs), box_, rng_, &draw_);
+  random_subset(config_.target_subset, rng_, &all_critics_, &subset_);
+  stats.ensemble_std = critics_.next_value(batch.next_obs, draw_.action, config_.es, subset_, &next_value_);
+  next_value_ -= alpha * draw_.log_prob;
+  target_.resize(1, b);
+  bootstrap_target(batch.reward, batch.terminated, next_value_, config_.gamma, target_);
+  stats.critic_loss = critics_.regress(batch.obs, batch.action, target_, &stats.q_mean);
+  critics_.update_targets(config_.tau);
+
+  if (++updates_ % config_.policy_delay != 0) return stats;
+  // Actor: L = mean_j [α·log π(ã_j|s_j) − mean_k Q_k(s_j, ã_j)], ã reparameterized.
+  sample_tanh_gaussian(actor_.forward(batch.obs), box_, rng_, &draw_);
+  const float q = critics_.mean_q_action_gradient(batch.obs, draw_.action, &grad_action_);
+  grad_action_ *= -1.0f / static_cast<float>(b);
+  grad_log_prob_.setConstant(1, b, alpha / static_cast<float>(b));
+  tanh_gaussian_backward(draw_, box_, grad_action_, grad_log_prob_, &grad_out_);
+  actor_.backward(grad_out_);
+  actor_opt_.step(actor_.params(), actor_.grads());
+  stats.actor_loss = alpha * draw_.log_prob.mean() - q;
+
+  if (config_.auto_alpha) {
+    grad_log_alpha_[0] = temperature_gradient(draw_.log_prob, config_.target_entropy);
+    alpha_opt_.step(log_alpha_, grad_log_alpha_);
+  }
+  return stats;
+}
+
+void Sac::save(BinaryWriter& w) const {
+  w.pod<int64_t>(updates_);
+  rng_.save(w);
+  save_params(w, actor_);
+  actor_opt_.save(w.stream());
+  critics_.save(w);
+  w.pod<float>(log_alpha_[0]);
+  alpha_opt_.save(w.stream());
+}
+
+void Sac::load(BinaryReader& r) {
+  updates_ = r.pod<int64_t>("sac updates");
+  rng_.load(r);
+  load_params(r, actor_, "actor");
+  actor_opt_.load(r.stream());
+  critics_.load(r);
+  log_alpha_[0] = r.pod<float>("log alpha");
+  alpha_opt_.load(r.stream());
+}
+
+}  // namespace es

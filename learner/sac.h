@@ -1,0 +1,68 @@
+#pragma once
+// SAC (Haarnoja et al., 2018) with a K-critic ensemble and the ES target, and REDQ (Chen et al., 2021) as its
+// configuration: critics regress to y = r + γ(1−terminated)[min_i Q'_i − α_es·std_i Q'_i − α·log π(a'|s')] with
+// a' ~ π(s'); the actor minimizes mean(α·log π − mean_k Q_k) (the paper's Eq. 5); α is tuned towards a target
+// entropy. REDQ = 10 critics, the target minimum over a random subset of 2, 20 updates per env step, one actor
+// update per env step, no ES penalty.
+
+#include <vector>
+
+#include "common/action_box.h"
+#include "common/nn/adam.h"
+#include "common/rng.h"
+#include "learner/agent.h"
+#include "learner/critic_ensemble.h"
+#include "learner/tanh_gaussian.h"
+
+namespace es {
+
+struct SacConfig {
+  int critics = 2;
+  std::vector<int> hidden = {256, 256};
+  float actor_lr = 3e-4f;
+  float critic_lr = 3e-4f;
+  float alpha_lr = 3e-4f;
+  float gamma = 0.99f;
+  float tau = 0.005f;
+  float initial_alpha = 1.0f;
+  bool auto_alpha = true;       // false: α stays at initial_alpha
+  float target_entropy = 0.0f;  // 0: −|A|
+  int target_subset = 0;        // critics in the target minimum; 0: all (SAC), 2: REDQ's M
+  int policy_delay = 1;         // critic updates per actor (and α) update; REDQ: its UTD, 20
+  EsConfig es;
+};
+
+// REDQ's target subset: *out = m distinct entries of *pool, uniformly (a partial Fisher–Yates shuffle of pool,
+// which keeps its entries permuted between calls). m = 0 leaves *out empty (all critics).
+void random_subset(int m, Rng& rng, std::vector<int>* pool, std::vector<int>* out);
+
+class Sac final : public Agent {
+ public:
+  Sac(int obs_dim, ActionBox box, SacConfig config, uint64_t seed);
+
+  UpdateStats update(const TransitionBatch& batch) override;
+  int64_t updates() const override { return updates_; }
+  const nn::MlpSpec& policy_spec() const override { return actor_.spec(); }
+  Eigen::Map<const Vector> policy_params() const override { return actor_.params(); }
+  void save(BinaryWriter& w) const override;
+  void load(BinaryReader& r) override;
+
+  float alpha() const;
+
+ private:
+  ActionBox box_;
+  SacConfig config_;
+  Rng rng_;
+  int64_t updates_ = 0;
+  nn::Mlp actor_;
+  nn::Adam actor_opt_;
+  CriticEnsemble critics_;
+  Vector log_alpha_, grad_log_alpha_;  // 1 entry; Vectors so Adam steps them like any parameter
+  nn::Adam alpha_opt_;
+  std::vector<int> all_critics_, subset_;
+  // Workspace, sized once per batch size.
+  TanhGaussianDraw draw_;
+  Matrix next_value_, target_, grad_action_, grad_log_prob_, grad_out_;
+};
+
+}  // namespace es

@@ -1,0 +1,256 @@
+// The ZeroMQ seams in one process over loopback TCP: ReplaySink and ReplaySource against the real ReplayServer,
+// WeightPublisher against WeightSubscriber. Everything a test waits for is bounded in time.
+
+#include <gtest/gtest.h>
+#include <spdlog/sinks/null_sink.h>
+
+#include <chrono>
+#include <random>
+#include <thread>
+
+#include "actor/replay_sink.h"
+#include "actor/weight_subscriber.h"
+#include "common/policy.h"
+#include "learner/replay_source.h"
+#include "learner/weight_publisher.h"
+#include "replay/replay_server.h"
+
+namespace es {
+namespace {
+
+using namespace std::chrono_literals;
+
+constexpr int kObs = 11, kAct = 3;
+
+std::shared_ptr<spdlog::logger> quiet_log() {
+  return std::make_shared<spdlog::logger>("test", std::make_shared<spdlog::sinks::null_sink_mt>());
+}
+
+wire::Identity identity(wire::Role role, const std::string& peer_id, const std::string& env = "Hopper-v2") {
+  return {.role = role, .peer_id = peer_id, .env_id = env, .obs_dim = kObs, .act_dim = kAct, .algo = "td3"};
+}
+
+// A random port in the tests' range, 20000-40000, so tests running side by side rarely meet.
+int random_port() {
+  static std::mt19937 rng(std::random_device{}());
+  return std::uniform_int_distribution<int>(20000, 39999)(rng);
+}
+
+std::string endpoint(int port) { return "tcp://127.0.0.1:" + std::to_string(port); }
+
+// A ReplayServer serving on its own thread. With min_size 1, samples_per_insert 1 and error buffer 16, it stores
+// inserts until 16 + 1 transitions are in, then holds them until a learner samples.
+class ServerThread {
+ public:
+  explicit ServerThread(int64_t min_size = 1, double error_buffer = 16, int actor_port = 0) {
+    for (int attempt = 0; !server_; ++attempt) {
+      ReplayServerConfig c;
+      const int port = actor_port ? actor_port : random_port();
+      c.actor_bind = endpoint(port);
+      c.learner_bind = endpoint(port + 1);
+      c.shape = {.env_id = "Hopper-v2", .obs_dim = kObs, .act_dim = kAct, .capacity = 10000,
+                 .limiter = {.min_size_to_sample = min_size, .samples_per_insert = 1, .error_buffer = error_buffer}};
+      c.algo = "td3";
+      try {
+        server_ = std::make_unique<ReplayServer>(c, quiet_log());
+        actor_port_ = port;
+      } catch (const std::runtime_error&) {  // the port is taken: try another
+        if (actor_port || attempt > 20) throw;
+      }
+    }
+    thread_ = std::thread([this] { server_->run(stop_); });
+  }
+  ~ServerThread() {
+    stop_ = true;
+    thread_.join();
+  }
+  ReplayServer& server() { return *server_; }
+  std::string actors() const { return endpoint(actor_port_); }
+  std::string learners() const { return endpoint(actor_port_ + 1); }
+  int actor_port() const { return actor_port_; }
+
+  // Waits up to 5 s for the published stats to satisfy done.
+  template <typename Done>
+  ReplayServerStats wait_for(Done done) {
+    ReplayServerStats s = server_->stats();
+    for (auto until = std::chrono::steady_clock::now() + 5s; !done(s) && std::chrono::steady_clock::now() < until;) {
+      std::this_thread::sleep_for(10ms);
+      s = server_->stats();
+    }
+    return s;
+  }
+
+ private:
+  std::unique_ptr<ReplayServer> server_;
+  int actor_port_ = 0;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+TransitionBatch batch_of(int n) {
+  TransitionBatch b;
+  b.resize(kObs, kAct, n);
+  b.obs.setConstant(0.5f);
+  b.next_obs.setConstant(0.25f);
+  b.action.setZero();
+  b.reward.setOnes();
+  b.terminated.setZero();
+  b.truncated.setZero();
+  b.truncated(n - 1) = 1.0f;  // each batch ends an episode of n steps
+  return b;
+}
+
+TEST(ReplaySink, AFullWindowBlocksAddUntilStoppedAndEachStoredBatchIsAcked) {
+  ServerThread replay;
+  zmq::context_t context;
+  std::atomic<bool> stop{false};
+  ReplaySink sink(context, replay.actors(), identity(wire::ROLE_ACTOR, "actor-0"), {.window = 2}, quiet_log(), stop);
+  sink.connect();
+  ASSERT_EQ(sink.counters().sent, 0);
+  // 3 batches of 8 are stored (the limiter lets inserts through up to 17 transitions), the next 2 are held and
+  // fill the window, so the 6th add() blocks until stop.
+  for (int i = 0; i < 5; ++i) sink.add(batch_of(8));
+  const ReplayServerStats held = replay.wait_for([](const auto& s) { return s.held_inserts == 2; });
+  EXPECT_EQ(held.inserted, 24);
+  EXPECT_EQ(held.held_inserts, 2u);
+  std::thread stopper([&] {
+    std::this_thread::sleep_for(300ms);
+    stop = true;
+  });
+  sink.add(batch_of(8));
+  stopper.join();
+  EXPECT_EQ(sink.counters().sent, 5);
+  EXPECT_EQ(sink.counters().acked, 3);
+  EXPECT_EQ(sink.counters().transitions_acked, 24);
+  EXPECT_EQ(sink.counters().dropped, 1);
+  EXPECT_EQ(sink.in_flight(), 2);
+  EXPECT_GE(sink.counters().ack_wait_s, 0.25);
+}
+
+TEST(ReplaySink, RefusedHelloThrowsNamingTheMismatch) {
+  ServerThread replay;
+  zmq::context_t context;
+  std::atomic<bool> stop{false};
+  ReplaySink sink(context, replay.actors(), identity(wire::ROLE_ACTOR, "actor-0", "Hopper-v3"), {}, quiet_log(), stop);
+  try {
+    sink.connect();
+    FAIL() << "a Hopper-v3 actor was accepted by a Hopper-v2 replay";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("env differs"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("Hopper-v3"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ReplaySink, CarriesOnAcrossAReplayRestartCountingTheBatchesInFlightAsLost) {
+  zmq::context_t context;
+  std::atomic<bool> stop{false};
+  auto replay = std::make_unique<ServerThread>();
+  const int port = replay->actor_port();
+  ReplaySink sink(context, replay->actors(), identity(wire::ROLE_ACTOR, "actor-0"),
+                  {.window = 2, .connection = {.silence_s = 0.3, .hello_every_s = 0.1}}, quiet_log(), stop);
+  sink.connect();
+  for (int i = 0; i < 5; ++i) sink.add(batch_of(8));  // 3 stored, 2 held in flight
+  replay->wait_for([](const auto& s) { return s.held_inserts == 2; });
+  replay.reset();  // the replay goes away with the two batches it held
+  replay = std::make_unique<ServerThread>(1, 16, port);
+  sink.add(batch_of(8));  // blocks on the full window until the new replay accepts the actor
+  EXPECT_EQ(sink.counters().lost, 2);
+  const ReplayServerStats after = replay->wait_for([](const auto& s) { return s.inserted == 8; });
+  EXPECT_EQ(after.inserted, 8) << "the batch sent after the restart is stored by the new replay";
+  EXPECT_EQ(after.refusals.total, 0u) << "its sequence (6) continues the actor's, which a new replay takes as it comes";
+}
+
+TEST(ReplaySource, KeepsPrefetchRequestsInFlightAndServesBatches) {
+  ServerThread replay(/*min_size=*/64, /*error_buffer=*/1000);
+  zmq::context_t context;
+  ReplaySource source(context, replay.learners(), identity(wire::ROLE_LEARNER, "learner"),
+                      {.prefetch = 3, .wait_s = 0.05}, quiet_log());
+  TransitionBatch out;
+  auto until = std::chrono::steady_clock::now() + 5s;
+  while (!source.next(16, &out) && replay.server().stats().queued_requests < 3 &&
+         std::chrono::steady_clock::now() < until) {
+  }
+  EXPECT_EQ(replay.wait_for([](const auto& s) { return s.queued_requests == 3; }).queued_requests, 3u)
+      << "before the replay has data, all prefetched requests wait there";
+  std::atomic<bool> stop{false};
+  ReplaySink sink(context, replay.actors(), identity(wire::ROLE_ACTOR, "actor-0"), {}, quiet_log(), stop);
+  sink.connect();
+  for (int i = 0; i < 8; ++i) sink.add(batch_of(10));
+  bool got = false;
+  for (until = std::chrono::steady_clock::now() + 5s; !got && std::chrono::steady_clock::now() < until;)
+    got = source.next(16, &out);
+  ASSERT_TRUE(got);
+  EXPECT_EQ(out.size(), 16);
+  EXPECT_EQ(out.reward(0), 1.0f);
+  ASSERT_TRUE(source.has_stats());
+  EXPECT_GE(source.stats().inserted(), 64u) << "sampling starts at the replay's min size";
+  std::vector<wire::EpisodeStat> episodes;
+  for (until = std::chrono::steady_clock::now() + 5s;
+       episodes.size() < 8 && std::chrono::steady_clock::now() < until;) {
+    source.next(16, &out);
+    source.take_episodes(&episodes);
+  }
+  ASSERT_EQ(episodes.size(), 8u) << "each batch ended one episode, each reported once";
+  EXPECT_EQ(episodes[0].length(), 10u);
+  EXPECT_DOUBLE_EQ(episodes[0].episode_return(), 10.0);
+  EXPECT_FALSE(episodes[0].terminated());
+}
+
+// A weight publisher for a learner on env, bound to a free port of the tests' range.
+std::unique_ptr<WeightPublisher> bind_publisher(zmq::context_t& context, const std::string& env,
+                                                const std::vector<int>& widths) {
+  for (int attempt = 0;; ++attempt) {
+    try {
+      return std::make_unique<WeightPublisher>(context, endpoint(random_port()),
+                                               identity(wire::ROLE_LEARNER, "learner", env), widths, quiet_log());
+    } catch (const std::runtime_error&) {  // the port is taken: try another
+      if (attempt > 20) throw;
+    }
+  }
+}
+
+TEST(Weights, ALateSubscriberGetsTheCurrentWeightsAtOnce) {
+  zmq::context_t context;
+  const std::vector<int> widths{kObs, 4, kAct};
+  const auto count = static_cast<size_t>(nn::parameter_count(policy_spec_from_widths(widths, kAct)));
+  const std::vector<float> params(count, 0.5f);
+  const auto publisher = bind_publisher(context, "Hopper-v2", widths);
+  publisher->publish(7, 6, params);  // before anyone listens
+  WeightSubscriber subscriber(context, publisher->endpoint(), identity(wire::ROLE_ACTOR, "actor-0"), quiet_log());
+  bool got = false;
+  for (auto until = std::chrono::steady_clock::now() + 5s; !got && std::chrono::steady_clock::now() < until;) {
+    publisher->poll();
+    got = subscriber.wait_first(0.02);
+  }
+  ASSERT_TRUE(got) << "the subscription should have made the publisher re-send version 7";
+  std::vector<float> received;
+  EXPECT_EQ(subscriber.latest(0, &received), 7u);
+  EXPECT_EQ(received, params);
+  EXPECT_EQ(subscriber.layer_widths(), widths);
+  EXPECT_EQ(subscriber.learner_updates(), 6u);
+  EXPECT_FALSE(subscriber.latest(7, &received)) << "nothing newer than what the actor holds";
+}
+
+// Publishes version 1 of these weights until a subscriber of the Hopper-v2 actor has either taken or refused them.
+int64_t refusals_of(const std::string& env, const std::vector<int>& widths, size_t param_count) {
+  zmq::context_t context;
+  const auto publisher = bind_publisher(context, env, widths);
+  publisher->publish(1, 0, std::vector<float>(param_count, 0.0f));
+  WeightSubscriber subscriber(context, publisher->endpoint(), identity(wire::ROLE_ACTOR, "actor-0"), quiet_log());
+  for (auto until = std::chrono::steady_clock::now() + 5s;
+       subscriber.refused() == 0 && !subscriber.wait_first(0.02) && std::chrono::steady_clock::now() < until;)
+    publisher->poll();
+  return subscriber.refused();
+}
+
+TEST(Weights, MismatchedWeightsAreRefusedAndCounted) {
+  const std::vector<int> widths{kObs, 4, kAct};
+  const auto count = static_cast<size_t>(nn::parameter_count(policy_spec_from_widths(widths, kAct)));
+  EXPECT_EQ(refusals_of("Hopper-v2", widths, count), 0) << "matching weights are taken";
+  EXPECT_GE(refusals_of("Hopper-v3", widths, count), 1) << "another env";
+  EXPECT_GE(refusals_of("Hopper-v2", widths, count - 1), 1) << "a parameter count the widths do not give";
+  EXPECT_GE(refusals_of("Hopper-v2", {kObs + 1, 4, kAct}, count), 1) << "another input width";
+}
+
+}  // namespace
+}  // namespace es

@@ -1,0 +1,222 @@
+#include "learner/sac.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numeric>
+#include <set>
+#include <sstream>
+
+#include "common/policy.h"
+#include "learner/critic_ensemble.h"
+#include "learner/tanh_gaussian.h"
+
+namespace es {
+namespace {
+
+ActionBox make_box(std::vector<double> lo, std::vector<double> hi) { return ActionBox(lo, hi); }
+
+// L = Σ w_a ⊙ a + Σ w_lp ⊙ log π as a function of the network output, at fixed ε, in double for the differences.
+double weighted_loss(const Matrix& net_out, const ActionBox& box, const Matrix& noise, const Matrix& w_a,
+                     const Matrix& w_lp) {
+  TanhGaussianDraw d;
+  d.noise = noise;
+  evaluate_tanh_gaussian(net_out, box, &d);
+  return (d.action.cast<double>().array() * w_a.cast<double>().array()).sum() +
+         (d.log_prob.cast<double>().array() * w_lp.cast<double>().array()).sum();
+}
+
+TEST(TanhGaussian, LogProbMatchesTheDensityOfTheSquashedGaussian) {
+  // One dimension, box [−2, 2]: a = 2·tanh(u), u ~ N(μ, σ). log p(a) = log N(u) − log(2·(1 − tanh²u)).
+  const ActionBox box = make_box({-2.0}, {2.0});
+  Matrix out(2, 1);
+  out << 0.3f, std::log(0.7f);
+  TanhGaussianDraw d;
+  d.noise = Matrix::Constant(1, 1, 0.4f);
+  evaluate_tanh_gaussian(out, box, &d);
+  const double u = 0.3 + 0.7 * 0.4;
+  const double log_normal = -0.5 * 0.4 * 0.4 - std::log(0.7) - 0.5 * std::log(2 * M_PI);
+  const double expected = log_normal - std::log(2.0 * (1 - std::tanh(u) * std::tanh(u)) + 2e-6);
+  EXPECT_NEAR(d.action(0), 2.0 * std::tanh(u), 1e-6);
+  EXPECT_NEAR(d.log_prob(0), expected, 1e-4);
+}
+
+TEST(TanhGaussian, DensityIntegratesToOneOverTheBox) {
+  // ∫ p(a) da over the box by the change of variables must be 1: check numerically on a fine grid.
+  const ActionBox box = make_box({-1.0}, {1.0});
+  Matrix out(2, 1);
+  out << -0.5f, std::log(0.8f);
+  double integral = 0;
+  const int n = 20000;
+  for (int i = 1; i < n; ++i) {
+    const double a = -1.0 + 2.0 * i / n;
+    // ε that produces this action: u = atanh(a), ε = (u − μ)/σ.
+    TanhGaussianDraw d;
+    d.noise = Matrix::Constant(1, 1, static_cast<float>((std::atanh(a) + 0.5) / 0.8));
+    evaluate_tanh_gaussian(out, box, &d);
+    integral += std::exp(d.log_prob(0)) * (2.0 / n);
+  }
+  EXPECT_NEAR(integral, 1.0, 2e-3);
+}
+
+TEST(TanhGaussian, BackwardMatchesFiniteDifferences) {
+  const ActionBox box = make_box({-1.0, -0.4, 0.0}, {1.0, 0.4, 2.0});  // asymmetric box on purpose
+  Rng rng(5);
+  const int a = 3, b = 4;
+  Matrix out(2 * a, b), noise(a, b), w_a(a, b), w_lp(1, b);
+  for (Eigen::Index i = 0; i < out.size(); ++i) out(i) = static_cast<float>(rng.uniform(-1, 1));
+  out(a + 1, 2) = -25.0f;  // a log σ below the clamp: no gradient may pass there
+  for (Eigen::Index i = 0; i < noise.size(); ++i) noise(i) = static_cast<float>(rng.normal());
+  for (Eigen::Index i = 0; i < w_a.size(); ++i) w_a(i) = static_cast<float>(rng.uniform(-1, 1));
+  for (Eigen::Index i = 0; i < w_lp.size(); ++i) w_lp(i) = static_cast<float>(rng.uniform(-1, 1));
+  TanhGaussianDraw d;
+  d.noise = noise;
+  evaluate_tanh_gaussian(out, box, &d);
+  Matrix grad;
+  tanh_gaussian_backward(d, box, w_a, w_lp, &grad);
+  for (Eigen::Index i = 0; i < out.size(); ++i) {
+    Matrix plus = out, minus = out;
+    const float h = 1e-2f;
+    plus(i) += h;
+    minus(i) -= h;
+    const double fd = (weighted_loss(plus, box, noise, w_a, w_lp) - weighted_loss(minus, box, noise, w_a, w_lp)) / (2 * h);
+    EXPECT_NEAR(grad(i), fd, 2e-3 + 2e-2 * std::fabs(fd)) << "output entry " << i;
+  }
+  EXPECT_EQ(grad(a + 1, 2), 0.0f);
+}
+
+TEST(TanhGaussian, TemperatureGradientMatchesFiniteDifferencesOfItsLoss) {
+  Matrix log_prob(1, 5);
+  log_prob << -1.0f, 0.5f, 2.0f, -3.0f, 0.1f;
+  const float target = -3.0f;
+  auto loss = [&](double log_alpha) { return -log_alpha * (log_prob.cast<double>().array() + target).mean(); };
+  const double fd = (loss(0.3 + 1e-3) - loss(0.3 - 1e-3)) / 2e-3;
+  EXPECT_NEAR(temperature_gradient(log_prob, target), fd, 1e-5);
+  // Entropy above target (log π low) pushes log α down: the gradient is positive.
+  EXPECT_GT(temperature_gradient(Matrix::Constant(1, 3, -10.0f), -3.0f), 0.0f);
+}
+
+TEST(RandomSubset, DrawsDistinctCriticsUniformly) {
+  Rng rng(2);
+  std::vector<int> pool(10), out;
+  std::iota(pool.begin(), pool.end(), 0);
+  std::vector<int> counts(10, 0);
+  for (int t = 0; t < 20000; ++t) {
+    random_subset(2, rng, &pool, &out);
+    ASSERT_EQ(out.size(), 2u);
+    ASSERT_NE(out[0], out[1]);
+    for (int k : out) ++counts[k];
+  }
+  for (int c : counts) EXPECT_NEAR(c, 4000, 300);
+  random_subset(0, rng, &pool, &out);
+  EXPECT_TRUE(out.empty());
+}
+
+TEST(CriticEnsemble, SubsetTargetIsTheMinimumOverTheChosenTargetCriticsByHand) {
+  Rng rng(1);
+  CriticEnsemble critics(2, 1, 4, {8}, 1e-3f, rng);
+  Matrix next_obs(2, 3), next_action(1, 3);
+  next_obs << 0.1f, -0.2f, 0.3f, 0.5f, 0.0f, -0.7f;
+  next_action << 0.2f, -0.9f, 0.4f;
+  Matrix sa(3, 3);
+  sa << next_obs, next_action;
+  Matrix q(4, 3);
+  for (int k = 0; k < 4; ++k) {
+    nn::Mlp t = critics.target(k);
+    q.row(k) = t.forward(sa);
+  }
+  const std::vector<int> subset = {3, 1};
+  Matrix v;
+  const float disagreement = critics.next_value(next_obs, next_action, {.alpha = 0.0f}, subset, &v);
+  for (int j = 0; j < 3; ++j) EXPECT_FLOAT_EQ(v(j), std::min(q(3, j), q(1, j))) << "sample " << j;
+  // The reported disagreement is over all four critics, not the subset.
+  Matrix all;
+  EXPECT_FLOAT_EQ(critics.next_value(next_obs, next_action, {.alpha = 0.0f}, {}, &all), disagreement);
+  for (int j = 0; j < 3; ++j) EXPECT_FLOAT_EQ(all(j), q.col(j).minCoeff());
+}
+
+// The contextual bandit of td3_test: reward −(a − s₀)², terminal. SAC must learn a ≈ s₀.
+TransitionBatch bandit(Rng& rng, int n) {
+  TransitionBatch b;
+  b.resize(2, 1, n);
+  for (int j = 0; j < n; ++j) {
+    b.obs(0, j) = static_cast<float>(rng.uniform(-0.8, 0.8));
+    b.obs(1, j) = static_cast<float>(rng.uniform(-1, 1));
+    b.action(0, j) = static_cast<float>(rng.uniform(-1, 1));
+    const float d = b.action(0, j) - b.obs(0, j);
+    b.reward(j) = -d * d;
+    b.next_obs.col(j) = b.obs.col(j);
+    b.terminated(j) = 1.0f;
+    b.truncated(j) = 0.0f;
+  }
+  return b;
+}
+
+SacConfig small(int critics, int subset, float es_alpha) {
+  SacConfig c;
+  c.critics = critics;
+  c.target_subset = subset;
+  c.hidden = {64, 64};
+  c.actor_lr = c.critic_lr = 1e-3f;
+  c.es.alpha = es_alpha;
+  return c;
+}
+
+double policy_error(const Sac& agent) {
+  Policy policy(agent.policy_spec(), make_box({-1.0}, {1.0}));
+  const auto p = agent.policy_params();
+  policy.set_params({p.data(), static_cast<size_t>(p.size())});
+  double err = 0;
+  std::vector<double> obs(2), act(1);
+  for (int i = 0; i <= 20; ++i) {
+    obs = {-0.8 + 0.08 * i, 0.3};
+    policy.act(obs, act);
+    err += std::fabs(act[0] - obs[0]) / 21;
+  }
+  return err;
+}
+
+TEST(Sac, LearnsTheBanditAndTunesTemperatureTowardsTheTargetEntropy) {
+  Rng data(7);
+  Sac agent(2, make_box({-1.0}, {1.0}), small(3, 0, 0.2f), 4);
+  const double before = policy_error(agent);
+  for (int i = 0; i < 3000; ++i) agent.update(bandit(data, 128));
+  EXPECT_LT(policy_error(agent), 0.1) << "before: " << before;
+  // A reward of −d² is best met by a narrow policy; α must have moved from 1 by far.
+  EXPECT_LT(agent.alpha(), 0.5f);
+}
+
+TEST(Sac, RedqConfigurationLearnsWithSubsetTargetsAndDelayedActor) {
+  Rng data(8);
+  SacConfig c = small(10, 2, 0.0f);
+  c.policy_delay = 5;
+  Sac agent(2, make_box({-1.0}, {1.0}), c, 5);
+  const Vector p0 = agent.policy_params();
+  agent.update(bandit(data, 64));
+  EXPECT_EQ(Vector(agent.policy_params()), p0) << "actor moved before its delay";
+  for (int i = 1; i < 5000; ++i) agent.update(bandit(data, 128));
+  EXPECT_LT(policy_error(agent), 0.15);
+}
+
+TEST(Sac, SaveLoadContinuesBitForBit) {
+  Rng data(9);
+  Sac a(2, make_box({-1.0}, {1.0}), small(2, 0, 0.2f), 1);
+  for (int i = 0; i < 3; ++i) a.update(bandit(data, 32));
+  std::stringstream s;
+  BinaryWriter w(s);
+  a.save(w);
+  Sac b(2, make_box({-1.0}, {1.0}), small(2, 0, 0.2f), 99);
+  BinaryReader r(s, "sac");
+  b.load(r);
+  const TransitionBatch batch = bandit(data, 32);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(a.update(batch).critic_loss, b.update(batch).critic_loss);
+  EXPECT_EQ(a.alpha(), b.alpha());
+}
+
+TEST(Sac, RefusesABadSubsetSize) {
+  EXPECT_THROW(Sac(2, make_box({-1.0}, {1.0}), small(4, 1, 0), 0), std::invalid_argument);
+  EXPECT_THROW(Sac(2, make_box({-1.0}, {1.0}), small(4, 5, 0), 0), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace es
