@@ -11,5 +11,8 @@ namespace es {
 
 std::unique_ptr<Agent> make_agent(const TrainConfig& config, int obs_dim, const ActionBox& box);
 Policy make_policy(const Agent& agent, const ActionBox& box);
+// REDQ's default target entropy for a task (MBPO's table: Hopper −1, HalfCheetah −3, Walker2d −3, Ant −4,
+// Humanoid −2), −act_dim for any other.
+float mbpo_target_entropy(const std::string& env_id, int act_dim);
 
 }  // namespace es

@@ -7,13 +7,18 @@ namespace es {
 void add_train_flags(CLI::App& app, TrainConfig& c) {
   app.set_config("--config", "", "Read flags from a TOML file (e.g. a run's config.toml); command-line flags win");
   app.add_option("--env", c.env, "Environment id (Hopper-v2, ...)")->capture_default_str();
-  app.add_option("--algo", c.algo, "Algorithm: td3")->capture_default_str();
+  app.add_option("--algo", c.algo, "Algorithm: td3, sac or redq")->capture_default_str()
+      ->check(CLI::IsMember({"td3", "sac", "redq"}));
   app.add_option("--model-dir", c.model_dir, "Directory of MJCF models (default: $ES_MODEL_DIR or built-in)");
   app.add_flag("--contact-forces", c.contact_forces, "Compute cfrc_ext (MuJoCo-1.50-era v2); off = mujoco-py 2.x");
   app.add_option("--steps", c.steps, "Total env steps")->capture_default_str();
-  app.add_option("--start-steps", c.exploration.start_steps, "Uniform random actions (and no updates) for this many steps")
+  app.add_option("--start-steps", c.exploration.start_steps,
+                 "Uniform random actions (and no updates) for this many steps; -1: td3 25000, sac 10000, redq 5000")
       ->capture_default_str();
-  app.add_option("--seed", c.seed, "Seed of every random stream in the run")->capture_default_str();
+  app.add_option("--utd", c.updates_per_step, "Gradient updates per env step; 0: td3/sac 1, redq 20")->capture_default_str();
+  app.add_option("--seed", c.seed, "Seed of every random stream in the run")->capture_default_str()
+      ->check(CLI::Validator([](std::string& v) { return v.starts_with('-') ? "must be non-negative" : ""; },
+                             "UINT64"));
   app.add_option("--eval-every", c.eval_every, "Env steps between evaluations")->capture_default_str();
   app.add_option("--eval-episodes", c.eval_episodes, "Deterministic episodes per evaluation")->capture_default_str();
   app.add_option("--run-dir", c.run_dir, "Run directory (default runs/<env>-<algo>-s<seed>)");
@@ -24,8 +29,9 @@ void add_train_flags(CLI::App& app, TrainConfig& c) {
   app.add_option("--checkpoint-every", c.checkpoint_every, "Env steps between checkpoints (0: only at the end)")
       ->capture_default_str();
   app.add_option("--expl-noise", c.exploration.noise_std, "Exploration noise std (x action half-range)")->capture_default_str();
-  app.add_option("--critics", c.td3.critics, "Critics in the ensemble (K >= 2)")->capture_default_str()->check(CLI::Range(2, 64));
-  app.add_option("--es-alpha", c.td3.es.alpha, "ES penalty weight alpha (0: plain min-of-K target)")->capture_default_str();
+  app.add_option("--critics", c.td3.critics, "Critics in the ensemble, K >= 2; 0: td3/sac 2, redq 10")->capture_default_str();
+  app.add_option("--es-alpha", c.td3.es.alpha,
+                 "ES penalty weight alpha, 0 = plain min-of-K target; -1: td3/sac 0.2, redq 0")->capture_default_str();
   app.add_option("--es-std", c.es_std, "per-sample (paper Eq. 3) or batch-mean (authors' code)")->capture_default_str()
       ->check(CLI::IsMember({"per-sample", "batch-mean"}));
   app.add_flag("--es-population-std", c.es_population_std, "Divide the ensemble variance by K instead of K-1");
@@ -36,15 +42,43 @@ void add_train_flags(CLI::App& app, TrainConfig& c) {
   app.add_option("--tau", c.td3.tau, "Polyak rate of the target networks")->capture_default_str()->check(CLI::Range(0.0, 1.0));
   app.add_option("--policy-noise", c.td3.policy_noise, "Target smoothing noise std (x half-range)")->capture_default_str();
   app.add_option("--noise-clip", c.td3.noise_clip, "Target smoothing noise clip (x half-range)")->capture_default_str();
-  app.add_option("--policy-delay", c.td3.policy_delay, "Critic updates per actor update")->capture_default_str();
+  app.add_option("--policy-delay", c.td3.policy_delay, "Critic updates per actor update; 0: td3 2, sac 1, redq 20")->capture_default_str();
+  app.add_option("--target-subset", c.sac.target_subset,
+                 "sac/redq: critics in the target minimum, 0 = all; -1: sac 0, redq 2")->capture_default_str();
+  app.add_option("--initial-alpha", c.sac.initial_alpha, "sac/redq: initial entropy temperature")->capture_default_str();
+  app.add_flag("!--fixed-alpha", c.sac.auto_alpha, "sac/redq: keep the temperature at --initial-alpha");
+  app.add_option("--alpha-lr", c.sac.alpha_lr, "sac/redq: temperature Adam learning rate")->capture_default_str();
+  app.add_option("--target-entropy", c.sac.target_entropy,
+                 "sac/redq: target entropy; 0 = -|A| (redq: MBPO's per-task values)")->capture_default_str();
 }
+
+namespace {
+
+// Where the algorithms differ in their defaults; everything else is shared.
+struct AlgoDefaults {
+  int critics, policy_delay, updates_per_step;
+  int64_t start_steps;
+  int target_subset;
+  float es_alpha;
+};
+
+AlgoDefaults algo_defaults(const std::string& algo) {
+  if (algo == "td3") return {.critics = 2, .policy_delay = 2, .updates_per_step = 1, .start_steps = 25000,
+                             .target_subset = 0, .es_alpha = 0.2f};
+  if (algo == "sac") return {.critics = 2, .policy_delay = 1, .updates_per_step = 1, .start_steps = 10000,
+                             .target_subset = 0, .es_alpha = 0.2f};
+  if (algo == "redq") return {.critics = 10, .policy_delay = 20, .updates_per_step = 20, .start_steps = 5000,
+                              .target_subset = 2, .es_alpha = 0.0f};
+  throw std::invalid_argument("--algo " + algo + ": unknown algorithm (known: td3, sac, redq)");
+}
+
+}  // namespace
 
 void finalize(TrainConfig& c) {
   auto require = [](bool ok, const std::string& what) {
     if (!ok) throw std::invalid_argument(what);
   };
   require(c.steps > 0, "--steps must be positive");
-  require(c.exploration.start_steps >= 0, "--start-steps must be non-negative");
   require(c.eval_every > 0, "--eval-every must be positive");
   require(c.eval_episodes > 0, "--eval-episodes must be positive");
   require(c.batch_size > 0, "--batch-size must be positive");
@@ -52,9 +86,21 @@ void finalize(TrainConfig& c) {
   require(c.log_every > 0, "--log-every must be positive");
   require(c.checkpoint_every >= 0, "--checkpoint-every must be non-negative");
   require(c.exploration.noise_std >= 0, "--expl-noise must be non-negative");
+  const AlgoDefaults d = algo_defaults(c.algo);
+  if (c.td3.critics == 0) c.td3.critics = d.critics;
+  if (c.td3.policy_delay == 0) c.td3.policy_delay = d.policy_delay;
+  if (c.updates_per_step == 0) c.updates_per_step = d.updates_per_step;
+  if (c.exploration.start_steps == -1) c.exploration.start_steps = d.start_steps;
+  if (c.sac.target_subset == -1) c.sac.target_subset = d.target_subset;
+  if (c.td3.es.alpha == -1.0f) c.td3.es.alpha = d.es_alpha;
+  require(c.exploration.start_steps >= 0, "--start-steps must be non-negative");
+  require(c.updates_per_step > 0, "--utd must be positive");
+  require(c.td3.critics >= 2 && c.td3.critics <= 64, "--critics must be between 2 and 64");
   require(c.td3.es.alpha >= 0, "--es-alpha must be non-negative");
   require(c.td3.policy_delay > 0, "--policy-delay must be positive");
-  if (c.algo != "td3") throw std::invalid_argument("--algo " + c.algo + ": unknown algorithm (known: td3)");
+  require(c.sac.target_subset == 0 || (c.sac.target_subset >= 2 && c.sac.target_subset <= c.td3.critics),
+          "--target-subset must be 0 (all) or between 2 and --critics");
+  require(c.sac.initial_alpha > 0, "--initial-alpha must be positive");
   // A resumed run lives where it was found, even if its config.toml names the directory it was first given.
   if (!c.resume.empty()) c.run_dir = c.resume;
   if (c.run_dir.empty()) c.run_dir = "runs/" + c.env + "-" + c.algo + "-s" + std::to_string(c.seed);

@@ -9,6 +9,7 @@
 #include <CLI/CLI.hpp>
 
 #include "actor/actor_loop.h"
+#include "learner/sac.h"
 #include "learner/td3.h"
 
 namespace es {
@@ -28,8 +29,13 @@ struct TrainConfig {
   int64_t checkpoint_every = 100'000;
   std::string run_dir;         // empty: runs/<env>-<algo>-s<seed>
   std::string resume;          // a run directory to continue
-  ExplorationConfig exploration;
-  Td3Config td3{.es = {.alpha = 0.2f}};  // ES on by default; --es-alpha 0 is plain K-critic TD3
+  // Settings whose default depends on --algo start at a sentinel (0, or −1 where 0 is meaningful); finalize()
+  // fills them from the algorithm's table (see kAlgoDefaults in train_config.cc).
+  ExplorationConfig exploration{.start_steps = -1};
+  int updates_per_step = 0;    // gradient updates per env step (UTD)
+  // TD3's config also holds what every algorithm shares (critics, hidden, learning rates, γ, τ, ES, delay).
+  Td3Config td3{.critics = 0, .policy_delay = 0, .es = {.alpha = -1.0f}};
+  SacConfig sac{.target_subset = -1};  // its own fields only: α, target entropy, target subset
   std::string es_std = "per-sample";
   bool es_population_std = false;
 };

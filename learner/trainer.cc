@@ -69,7 +69,8 @@ void Trainer::run(const std::atomic<bool>& stop) {
     actor_->sync(*policy_source_);
     if (const auto end = actor_->step(replay_)) last_return = end->episode_return;
     const int64_t t = actor_->steps();
-    if (t > config_.exploration.start_steps && replay_.next(config_.batch_size, &batch_)) {
+    for (int u = 0; t > config_.exploration.start_steps && u < config_.updates_per_step; ++u) {
+      if (!replay_.next(config_.batch_size, &batch_)) break;
       const auto t0 = std::chrono::steady_clock::now();
       const UpdateStats stats = agent_->update(batch_);
       const double update_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

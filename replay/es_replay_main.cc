@@ -73,7 +73,8 @@ es::ReplayServerConfig resolve(const ReplayFlags& f, const es::TrainConfig& trai
                                                         " exceeds --capacity " + std::to_string(c.shape.capacity) +
                                                         ": sampling could never start");
   require(f.samples_per_insert >= 0, "--samples-per-insert must be positive");
-  l.samples_per_insert = f.samples_per_insert > 0 ? f.samples_per_insert : train.batch_size;
+  l.samples_per_insert =
+      f.samples_per_insert > 0 ? f.samples_per_insert : static_cast<double>(train.batch_size) * train.updates_per_step;
   require(f.spi_tolerance >= 0, "--spi-tolerance must be positive");
   l.error_buffer = f.spi_tolerance > 0
                        ? f.spi_tolerance

@@ -32,7 +32,7 @@ expect_error "/nonexistent/models" --model-dir /nonexistent/models --run-dir "$t
 mkdir -p "$tmp/bad-models"
 echo '<mujoco><worldbody><body name="x"><geom type="capsule"' >"$tmp/bad-models/hopper.xml"
 expect_error "hopper.xml" --model-dir "$tmp/bad-models" --run-dir "$tmp/r7"
-expect_error "unknown algorithm" --algo ppo --run-dir "$tmp/r8"
+expect_error "ppo" --algo ppo --run-dir "$tmp/r8"
 expect_error "no run there" --resume "$tmp/never-ran"
 expect_error "missing.toml" --config "$tmp/missing.toml" --run-dir "$tmp/r9"
 for d in r5 r6 r7 r8; do
