@@ -10,9 +10,13 @@
 #include "common/policy.h"
 #include "learner/critic_ensemble.h"
 #include "learner/tanh_gaussian.h"
+#include "tests/learner/bandit.h"
 
 namespace es {
 namespace {
+
+using testing::contextual_bandit;
+using testing::policy_error;
 
 ActionBox make_box(std::vector<double> lo, std::vector<double> hi) { return ActionBox(lo, hi); }
 
@@ -135,23 +139,6 @@ TEST(CriticEnsemble, SubsetTargetIsTheMinimumOverTheChosenTargetCriticsByHand) {
   for (int j = 0; j < 3; ++j) EXPECT_FLOAT_EQ(all(j), q.col(j).minCoeff());
 }
 
-// The contextual bandit of td3_test: reward −(a − s₀)², terminal. SAC must learn a ≈ s₀.
-TransitionBatch bandit(Rng& rng, int n) {
-  TransitionBatch b;
-  b.resize(2, 1, n);
-  for (int j = 0; j < n; ++j) {
-    b.obs(0, j) = static_cast<float>(rng.uniform(-0.8, 0.8));
-    b.obs(1, j) = static_cast<float>(rng.uniform(-1, 1));
-    b.action(0, j) = static_cast<float>(rng.uniform(-1, 1));
-    const float d = b.action(0, j) - b.obs(0, j);
-    b.reward(j) = -d * d;
-    b.next_obs.col(j) = b.obs.col(j);
-    b.terminated(j) = 1.0f;
-    b.truncated(j) = 0.0f;
-  }
-  return b;
-}
-
 SacConfig small(int critics, int subset, float es_alpha) {
   SacConfig c;
   c.critics = critics;
@@ -162,25 +149,11 @@ SacConfig small(int critics, int subset, float es_alpha) {
   return c;
 }
 
-double policy_error(const Sac& agent) {
-  Policy policy(agent.policy_spec(), make_box({-1.0}, {1.0}));
-  const auto p = agent.policy_params();
-  policy.set_params({p.data(), static_cast<size_t>(p.size())});
-  double err = 0;
-  std::vector<double> obs(2), act(1);
-  for (int i = 0; i <= 20; ++i) {
-    obs = {-0.8 + 0.08 * i, 0.3};
-    policy.act(obs, act);
-    err += std::fabs(act[0] - obs[0]) / 21;
-  }
-  return err;
-}
-
 TEST(Sac, LearnsTheBanditAndTunesTemperatureTowardsTheTargetEntropy) {
   Rng data(7);
   Sac agent(2, make_box({-1.0}, {1.0}), small(3, 0, 0.2f), 4);
   const double before = policy_error(agent);
-  for (int i = 0; i < 3000; ++i) agent.update(bandit(data, 128));
+  for (int i = 0; i < 3000; ++i) agent.update(contextual_bandit(data, 128));
   EXPECT_LT(policy_error(agent), 0.1) << "before: " << before;
   // A reward of −d² is best met by a narrow policy; α must have moved from 1 by far.
   EXPECT_LT(agent.alpha(), 0.5f);
@@ -192,23 +165,23 @@ TEST(Sac, RedqConfigurationLearnsWithSubsetTargetsAndDelayedActor) {
   c.policy_delay = 5;
   Sac agent(2, make_box({-1.0}, {1.0}), c, 5);
   const Vector p0 = agent.policy_params();
-  agent.update(bandit(data, 64));
+  agent.update(contextual_bandit(data, 64));
   EXPECT_EQ(Vector(agent.policy_params()), p0) << "actor moved before its delay";
-  for (int i = 1; i < 5000; ++i) agent.update(bandit(data, 128));
+  for (int i = 1; i < 5000; ++i) agent.update(contextual_bandit(data, 128));
   EXPECT_LT(policy_error(agent), 0.15);
 }
 
 TEST(Sac, SaveLoadContinuesBitForBit) {
   Rng data(9);
   Sac a(2, make_box({-1.0}, {1.0}), small(2, 0, 0.2f), 1);
-  for (int i = 0; i < 3; ++i) a.update(bandit(data, 32));
+  for (int i = 0; i < 3; ++i) a.update(contextual_bandit(data, 32));
   std::stringstream s;
   BinaryWriter w(s);
   a.save(w);
   Sac b(2, make_box({-1.0}, {1.0}), small(2, 0, 0.2f), 99);
   BinaryReader r(s, "sac");
   b.load(r);
-  const TransitionBatch batch = bandit(data, 32);
+  const TransitionBatch batch = contextual_bandit(data, 32);
   for (int i = 0; i < 3; ++i) EXPECT_EQ(a.update(batch).critic_loss, b.update(batch).critic_loss);
   EXPECT_EQ(a.alpha(), b.alpha());
 }

@@ -7,32 +7,14 @@
 
 #include "common/policy.h"
 #include "common/rng.h"
+#include "tests/learner/bandit.h"
 
 namespace es {
 namespace {
 
-// A one-step task: reward −(a − s₀)², every transition terminal. The optimal action is a = s₀ (inside ±1), so a
-// working critic + actor must learn to track the first observation.
-TransitionBatch contextual_bandit(Rng& rng, int n) {
-  TransitionBatch b;
-  b.resize(2, 1, n);
-  for (int j = 0; j < n; ++j) {
-    b.obs(0, j) = static_cast<float>(rng.uniform(-0.8, 0.8));
-    b.obs(1, j) = static_cast<float>(rng.uniform(-1, 1));
-    b.action(0, j) = static_cast<float>(rng.uniform(-1, 1));
-    const float d = b.action(0, j) - b.obs(0, j);
-    b.reward(j) = -d * d;
-    b.next_obs.col(j) = b.obs.col(j);
-    b.terminated(j) = 1.0f;
-    b.truncated(j) = 0.0f;
-  }
-  return b;
-}
-
-ActionBox unit_box(int dim) {
-  std::vector<double> lo(dim, -1.0), hi(dim, 1.0);
-  return ActionBox(lo, hi);
-}
+using testing::contextual_bandit;
+using testing::policy_error;
+using testing::unit_box;
 
 Td3Config small_config(int critics, float alpha) {
   Td3Config c;
@@ -42,20 +24,6 @@ Td3Config small_config(int critics, float alpha) {
   c.critic_lr = 1e-3f;
   c.es.alpha = alpha;
   return c;
-}
-
-double policy_error(const Td3& agent) {
-  Policy policy(agent.policy_spec(), unit_box(1));
-  const auto p = agent.policy_params();
-  policy.set_params({p.data(), static_cast<size_t>(p.size())});
-  double err = 0;
-  std::vector<double> obs(2), act(1);
-  for (int i = 0; i <= 20; ++i) {
-    obs = {-0.8 + 0.08 * i, 0.3};
-    policy.act(obs, act);
-    err += std::fabs(act[0] - obs[0]) / 21;
-  }
-  return err;
 }
 
 TEST(Td3, LearnsAContextualBanditWithAnEnsembleAndTheEsPenalty) {
