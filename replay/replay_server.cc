@@ -274,6 +274,8 @@ void ReplayServer::on_learner_message(wire::Received& msg, Clock::time_point now
       reason = "too many learners (" + std::to_string(kMaxLearners) + ")";
     if (reason.empty()) {
       LearnerRecord& l = learners_[rid];
+      // A new incarnation starts with nothing queued: serve() drops the old one's requests without counting them.
+      if (!again) l.queued = 0;
       l.peer_id = hello.peer_id();
       l.incarnation = hello.incarnation();
       l.last_seen = now;

@@ -244,6 +244,26 @@ TEST(ReplayServer, AnswersPipelinedRequestsInOrder) {
   }
 }
 
+TEST(ReplayServer, ARestartedLearnerStartsWithAnEmptyRequestQueue) {
+  ReplayServerConfig cfg = config(/*min_size=*/20);
+  cfg.max_queued = 4;
+  Connected c(std::move(cfg));
+  // Incarnation 1 fills its queue below the min size, then the learner restarts under the same routing id.
+  for (uint64_t id = 1; id <= 4; ++id) c.learner.send(sample_request(id, 8));
+  EXPECT_FALSE(c.learner.receive(100ms));
+  c.learner.send(hello(wire::ROLE_LEARNER, "learner-0", /*incarnation=*/2));
+  ASSERT_TRUE(c.learner.hello_reply().accepted());
+  for (uint64_t id = 11; id <= 14; ++id) c.learner.send(sample_request(id, 8));
+  c.actor.send(transitions(1, numbered(0, 20)));
+  ASSERT_TRUE(c.actor.ack().accepted());
+  // Only the new incarnation's requests are answered, and none is refused as over the queue limit.
+  for (uint64_t id = 11; id <= 14; ++id) {
+    const wire::SampleReply reply = c.learner.sample_reply();
+    EXPECT_EQ(reply.request_id(), id);
+    EXPECT_TRUE(reply.error().empty()) << reply.error();
+  }
+}
+
 TEST(ReplayServer, HoldsSamplesUntilTheMinSizeThenKeepsTheRatio) {
   // min 100, 1 sample per insert, error buffer 64: offset 100, min_diff 36, max_diff 164.
   Connected c(config(/*min_size=*/100, /*samples_per_insert=*/1, /*error_buffer=*/64));
