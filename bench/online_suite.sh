@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# Issue 4's learning checks (not tests; hours on 2 cores). Each line is one bench/learning.sh configuration with
+# its bar; pass a name to run one (e.g. bench/online_suite.sh sac-es-hopper), or none to run them all in order.
+set -euo pipefail
+here=$(dirname "$0")
+run() {
+  local name=$1 threshold=$2
+  shift 2
+  if [ -z "${only:-}" ] || [ "$only" = "$name" ]; then "$here/learning.sh" "$name" "$threshold" -- "$@"; fi
+}
+only=${1:-}
+run sac-es-hopper     2500 --env Hopper-v2 --algo sac --es-alpha 0.2 --steps 300000
+run td3-es-cheetah    5000 --env HalfCheetah-v2 --algo td3 --es-alpha 0.2 --steps 300000
+run td3-es-walker     2000 --env Walker2d-v2 --algo td3 --es-alpha 0.2 --steps 300000
+# Short runs that must clearly beat the random policy (the step-0 evaluation in each eval.csv).
+SEEDS=0 run td3-es-ant-short        0 --env Ant-v2 --algo td3 --es-alpha 0.2 --steps 100000
+SEEDS=0 run td3-es-humanoid-short   0 --env Humanoid-v2 --algo td3 --es-alpha 0.2 --steps 100000
+SEEDS=0 run td3-es-standup-short    0 --env HumanoidStandup-v2 --algo td3 --es-alpha 0.2 --steps 100000
+# REDQ's update rate is the update_ms column of its train.csv.
+SEEDS=0 run redq-hopper             0 --env Hopper-v2 --algo redq --steps 50000
