@@ -1,7 +1,6 @@
 add_library(es_nn STATIC
   activation.cc
   adam.cc
-  crc32.cc
   gemm.cc
   loss.cc
   mlp.cc

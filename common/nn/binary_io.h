@@ -12,7 +12,7 @@
 #include <type_traits>
 #include <utility>
 
-#include "common/nn/crc32.h"
+#include "common/binary_io.h"
 
 namespace es::nn::detail {
 

@@ -7,26 +7,11 @@
 
 #include <gtest/gtest.h>
 
-#include "common/nn/crc32.h"
+#include "common/binary_io.h"
 #include "tests/nn/test_util.h"
 
 namespace es::nn {
 namespace {
-
-TEST(Crc32, KnownVectors) {
-  // The standard check value of CRC-32/ISO-HDLC, and two more from zlib's crc32().
-  EXPECT_EQ(crc32("123456789", 9), 0xCBF43926u);
-  EXPECT_EQ(crc32("", 0), 0u);
-  EXPECT_EQ(crc32("a", 1), 0xE8B7BE43u);
-  EXPECT_EQ(crc32("The quick brown fox jumps over the lazy dog", 43), 0x414FA339u);
-}
-
-TEST(Crc32, SeedChainsAcrossPieces) {
-  const char text[] = "The quick brown fox jumps over the lazy dog";
-  for (size_t split = 0; split <= 43; ++split) {
-    EXPECT_EQ(crc32(text + split, 43 - split, crc32(text, split)), 0x414FA339u) << "split at " << split;
-  }
-}
 
 Mlp make_mlp(const MlpSpec& spec, uint64_t seed) {
   Mlp mlp(spec);
