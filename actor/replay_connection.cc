@@ -1,6 +1,5 @@
 #include "actor/replay_connection.h"
 
-#include <random>
 
 #include "actor/zmq_calls.h"
 #include "proto/zmq_io.h"
@@ -19,12 +18,6 @@ std::chrono::steady_clock::duration seconds(double s) {
   return std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
 }
 
-// Random per process start, so the replay tells a restarted peer apart.
-uint64_t random_incarnation() {
-  std::random_device device;
-  return (static_cast<uint64_t>(device()) << 32) ^ device();
-}
-
 }  // namespace
 
 ReplayConnection::ReplayConnection(zmq::context_t& context, std::string endpoint, const wire::Identity& me,
@@ -34,7 +27,7 @@ ReplayConnection::ReplayConnection(zmq::context_t& context, std::string endpoint
       options_(options),
       log_(std::move(log)),
       last_activity_(Clock::now()) {
-  *hello_.mutable_hello() = wire::make_hello(me, random_incarnation());
+  *hello_.mutable_hello() = wire::make_hello(me, wire::random_incarnation());
   wire::configure(socket_);
   socket_.set(zmq::sockopt::routing_id, me.peer_id);
   socket_.set(zmq::sockopt::immediate, true);

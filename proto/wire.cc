@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <random>
 #include <sstream>
 #include <type_traits>
 
@@ -85,6 +86,11 @@ Hello make_hello(const Identity& me, uint64_t incarnation) {
   h.set_act_dim(static_cast<uint32_t>(me.act_dim));
   h.set_algo(me.algo);
   return h;
+}
+
+uint64_t random_incarnation() {
+  std::random_device rd;
+  return (uint64_t{rd()} << 32) ^ rd();
 }
 
 std::string incompatibility(const Hello& mine, const Hello& theirs) {

@@ -26,6 +26,8 @@ struct Identity {
 };
 
 Hello make_hello(const Identity& me, uint64_t incarnation);
+// A fresh random incarnation for a process start, so its peers can tell a restart from a reconnect.
+uint64_t random_incarnation();
 // Empty when a peer saying `theirs` may talk to `mine`; otherwise which field differs, with both values.
 // Roles are not compared (each server knows which roles it serves).
 std::string incompatibility(const Hello& mine, const Hello& theirs);

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cerrno>
 #include <filesystem>
-#include <random>
 #include <stdexcept>
 
 #include "replay/snapshot.h"
@@ -44,11 +43,6 @@ ReplayState initial_state(const ReplayServerConfig& c, spdlog::logger& log) {
            state.buffer.total_added(), state.sampled, state.actors.size(), c.snapshot_path,
            std::chrono::duration<double>(Clock::now() - start).count());
   return state;
-}
-
-uint64_t random_incarnation() {
-  std::random_device rd;
-  return (uint64_t{rd()} << 32) ^ rd();
 }
 
 // Bytes one sampled transition takes in a SampleReply: obs, action, reward, next_obs as float32, terminated as a byte.
@@ -108,7 +102,7 @@ ReplayServer::ReplayServer(ReplayServerConfig config, std::shared_ptr<spdlog::lo
                               .obs_dim = config_.shape.obs_dim,
                               .act_dim = config_.shape.act_dim,
                               .algo = config_.algo},
-                             random_incarnation())),
+                             wire::random_incarnation())),
       max_batch_(std::min<int64_t>(
           state_.limiter.max_sample_batch(),
           static_cast<int64_t>((wire::kMaxMessageBytes - kStatsReserveBytes) /
