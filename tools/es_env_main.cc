@@ -1,5 +1,6 @@
 // es-env: roll one episode of a task out from reset and print every step as CSV, so the C++ tasks can be checked
-// step by step against another implementation (Gym) fed the same actions.
+// step by step against another implementation (Gym) fed the same actions; or, with --serve, step the task for
+// another program over stdin/stdout (how bench/td3_reference.py trains a PyTorch peer on exactly these tasks).
 
 #include <CLI/CLI.hpp>
 
@@ -9,6 +10,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <iostream>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -92,6 +94,43 @@ void print_row(int step, const std::vector<double>& obs, const es::env::StepResu
   std::printf(",%.17g,%d,%d\n", r.reward, r.terminated ? 1 : 0, r.truncated ? 1 : 0);
 }
 
+// --serve: one request per stdin line, one reply per stdout line. "reset" replies with the observation,
+// "step a_0 ... a_{m-1}" with the observation, reward, terminated and truncated; a bad request replies
+// "error: ..." and the episode goes on. The first line out is "spec <obs_dim> <act_dim> <low...> <high...>".
+int serve(es::env::Env& env, uint64_t seed) {
+  const es::env::EnvSpec& spec = env.spec();
+  std::printf("spec %d %d", spec.obs_dim, spec.act_dim);
+  for (double v : spec.action_low) std::printf(" %.17g", v);
+  for (double v : spec.action_high) std::printf(" %.17g", v);
+  std::printf("\n");
+  std::fflush(stdout);
+  es::Rng rng(seed);
+  std::vector<double> obs(spec.obs_dim);
+  std::string line;
+  for (int number = 1; std::getline(std::cin, line); ++number) {
+    try {
+      if (line == "reset") {
+        env.reset(rng, obs);
+        for (size_t i = 0; i < obs.size(); ++i) std::printf(i ? " %.17g" : "%.17g", obs[i]);
+        std::printf("\n");
+      } else if (line.starts_with("step ")) {
+        const auto action = parse_action(line.substr(5), "stdin:" + std::to_string(number), spec.act_dim);
+        const es::env::StepResult r = env.step(action, obs);
+        for (double v : obs) std::printf("%.17g ", v);
+        std::printf("%.17g %d %d\n", r.reward, r.terminated ? 1 : 0, r.truncated ? 1 : 0);
+      } else {
+        throw std::runtime_error("stdin:" + std::to_string(number) + ": expected 'reset' or 'step <action>'");
+      }
+    } catch (const std::exception& e) {
+      std::string what(e.what());
+      std::replace(what.begin(), what.end(), '\n', ' ');
+      std::printf("error: %s\n", what.c_str());
+    }
+    std::fflush(stdout);
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -113,6 +152,9 @@ int main(int argc, char** argv) {
   auto* random_opt =
       app.add_option("--random", random_steps, "Take N actions uniform in the action box instead of --actions");
   actions_opt->excludes(random_opt);
+  bool serve_mode = false;
+  app.add_flag("--serve", serve_mode, "Step the task for another program: requests on stdin, replies on stdout")
+      ->excludes(actions_opt)->excludes(random_opt);
   app.add_option("--reset-noise", reset_noise, "Reset noise scale (default: the task's); 0 starts exactly at qpos0");
   app.add_option("--model-dir", model_dir, "Directory with the MJCF models (default: $ES_MODEL_DIR, else built in)");
   app.add_flag("--contact-forces", contact_forces,
@@ -122,7 +164,9 @@ int main(int argc, char** argv) {
   std::vector<std::vector<double>> actions;
   try {
     app.parse(argc, argv);
-    if (actions_path.empty() && !random_steps) throw std::runtime_error("give --actions FILE or --random N");
+    if (actions_path.empty() && !random_steps && !serve_mode) {
+      throw std::runtime_error("give --actions FILE, --random N or --serve");
+    }
     if (random_steps && *random_steps < 0) throw std::runtime_error("--random must be 0 or more");
     if (reset_noise && !(*reset_noise >= 0 && std::isfinite(*reset_noise))) {
       throw std::runtime_error("--reset-noise must be a finite number, 0 or more");
@@ -132,6 +176,7 @@ int main(int argc, char** argv) {
     options.reset_noise_scale = reset_noise.value_or(-1.0);
     options.contact_forces = contact_forces;
     env = es::env::make_env(env_id, options);
+    if (serve_mode) return serve(*env, seed);
     actions = random_steps ? random_actions(env->spec(), seed, *random_steps)
                            : read_actions(actions_path, env->spec().act_dim);
   } catch (const CLI::CallForHelp& e) {

@@ -220,6 +220,53 @@ TEST(EsEnvCli, BadActionLinesNameTheFileAndLine) {
   expect_error("--env Hopper-v2 --actions " + huge, {huge + ":1", "infinite"});
 }
 
+std::vector<double> words_of(const std::string& line) {
+  std::vector<double> values;
+  std::istringstream in(line);
+  for (double v; in >> v;) values.push_back(v);
+  return values;
+}
+
+// --serve answers each request line with one reply line: what a peer in another language trains against.
+TEST(EsEnvCli, ServeStepsTheEnvBitForBitAndSurvivesBadRequests) {
+  TempDir dir;
+  std::ostringstream requests;
+  requests.precision(17);
+  requests << "step 0 0 0\nreset\n";
+  Rng action_rng(4);
+  std::vector<std::vector<double>> actions(12, std::vector<double>(3));
+  for (size_t t = 0; t < actions.size(); ++t) {
+    for (double& a : actions[t]) a = action_rng.uniform(-1, 1);
+    requests << "step " << actions[t][0] << " " << actions[t][1] << " " << actions[t][2] << "\n";
+    if (t == 5) requests << "step 1 2\nhop\nstep nan 0 0\n";
+  }
+  write_file(dir.path() / "requests.txt", requests.str());
+  const Outcome r = es_env("--env Hopper-v2 --seed 9 --serve <" + (dir.path() / "requests.txt").string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::vector<std::string> lines = lines_of(r.out);
+  ASSERT_EQ(lines.size(), 1 + 2 + actions.size() + 3);
+  EXPECT_EQ(lines[0], "spec 11 3 -1 -1 -1 1 1 1");
+  EXPECT_TRUE(lines[1].starts_with("error: ")) << "a step before any reset is refused: " << lines[1];
+
+  auto env = make_env("Hopper-v2");
+  Rng rng(9);
+  std::vector<double> obs(11);
+  env->reset(rng, obs);
+  EXPECT_EQ(words_of(lines[2]), obs);
+  size_t line = 3;
+  for (size_t t = 0; t < actions.size(); ++t, ++line) {
+    const StepResult step = env->step(actions[t], obs);
+    std::vector<double> expected = obs;
+    expected.insert(expected.end(), {step.reward, step.terminated ? 1.0 : 0.0, step.truncated ? 1.0 : 0.0});
+    EXPECT_EQ(words_of(lines[line]), expected) << "step " << t;
+    if (t == 5) {
+      EXPECT_NE(lines[++line].find("expected 3 action values, found 2"), std::string::npos) << lines[line];
+      EXPECT_NE(lines[++line].find("expected 'reset' or 'step <action>'"), std::string::npos) << lines[line];
+      EXPECT_NE(lines[++line].find("NaN or infinite"), std::string::npos) << lines[line];
+    }
+  }
+}
+
 TEST(EsEnvCli, BadArgumentsAreOneLineEach) {
   expect_error("--env Ant-v4 --random 1", {"unknown env 'Ant-v4'", "known: Hopper-v2", "Ant-v3"});
   expect_error("--env Hopper-v2 --actions /nonexistent/es-rl/actions.txt",
