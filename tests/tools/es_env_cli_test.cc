@@ -271,7 +271,7 @@ TEST(EsEnvCli, BadArgumentsAreOneLineEach) {
   expect_error("--env Ant-v4 --random 1", {"unknown env 'Ant-v4'", "known: Hopper-v2", "Ant-v3"});
   expect_error("--env Hopper-v2 --actions /nonexistent/es-rl/actions.txt",
                {"cannot open action file '/nonexistent/es-rl/actions.txt'"});
-  expect_error("--env Hopper-v2", {"--actions FILE or --random N"});
+  expect_error("--env Hopper-v2", {"--actions FILE, --random N or --serve"});
   expect_error("--env Hopper-v2 --random 1 --actions x.txt", {"excludes"});
   expect_error("--env Hopper-v2 --random -3", {"--random must be 0 or more"});
   expect_error("--env Hopper-v2 --random 1.5", {"--random"});
