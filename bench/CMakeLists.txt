@@ -1,0 +1,9 @@
+# Performance benchmarks (bench/perf.sh runs them); never part of the test suite.
+add_executable(learner_bench learner_bench.cc)
+target_link_libraries(learner_bench PRIVATE es_learner)
+
+add_executable(actor_bench actor_bench.cc)
+target_link_libraries(actor_bench PRIVATE es_learner)
+
+add_executable(replay_bench replay_bench.cc)
+target_link_libraries(replay_bench PRIVATE es_learner_net)

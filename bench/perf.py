@@ -1,0 +1,461 @@
+#!/usr/bin/python3
+"""es-rl's performance benchmark: every figure of issue 5 in one run, side by side, as a table and a JSON file.
+Run it through bench/perf.sh, which builds the binaries first. Standard library only.
+
+Sections (each figure is a median of several repeats, or of several windows of one long run):
+  learner   updates/s and GFLOP/s of the C++ agents (bench/learner_bench) and of the PyTorch peer
+            (bench/torch_peer.py, Debian's python3-torch, best of 1/2 threads and two critic layouts), alternated
+            round by round so a change in the machine's load hits both alike; the ratio C++ / peer-best
+  es        ES overhead: TD3 at α = 0.2 vs α = 0, same K (short runs alternating in one process, paired)
+  actor     ActorLoop env steps/s (no-op sink, bench/actor_bench) and the real es-actor sending to a real
+            es-replay (bench/replay_bench watch-actor), each against a raw MuJoCo rollout of the same model
+  replay    es-replay over loopback: ingest with 1/2/4 connections, learner sampling, p50/p99 latency of a
+            256-batch, bytes per stored transition
+  e2e       deploy/es-launch with 1 and 2 actors: env steps/s, updates/s, weight lag (from fleet.csv)
+  train     single-process es-train on Hopper: wall time per 10k steps after the start phase (train.csv)
+"""
+import argparse
+import contextlib
+import csv
+import datetime
+import json
+import os
+import platform
+import shutil
+import signal
+import socket
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+BUILD = os.environ.get("ES_BUILD_DIR", os.path.join(ROOT, "build"))
+PEER_PYTHON = "/usr/bin/python3"  # Debian's, which has python3-torch (a pyenv python3 on PATH may not)
+
+# Per profile: seconds per timed run and rounds of repeats. quick (≤ 3 min) is for checking the harness; full
+# (≤ 15 min) is the measurement.
+PROFILES = {
+    "full": {"learner_s": 0.6, "rounds": 5, "peer2_rounds": 3, "es_s": 0.1, "es_pairs": 12, "actor_s": 1.0,
+             "sent_s": 6, "replay_s": 1.0, "e2e_s": 60, "train_steps": 35000},
+    "quick": {"learner_s": 0.25, "rounds": 2, "peer2_rounds": 1, "es_s": 0.1, "es_pairs": 8, "actor_s": 0.3,
+              "sent_s": 2, "replay_s": 0.4, "e2e_s": 10, "train_steps": 27000},
+}
+DIMS = {"Hopper": (11, 3), "Humanoid": (376, 17)}
+LEARNER_CONFIGS = [("td3", 2), ("td3", 5), ("td3", 10), ("sac", 2)]
+ES_KS = (2, 10)
+ENVS = ["Hopper-v2", "HalfCheetah-v2", "Ant-v2", "Humanoid-v2"]
+TRAIN_START_STEPS = 25000
+
+# Issue 5's targets.
+LEARNER_TARGET = {("Hopper", 2): 2.0, ("Hopper", 10): 2.0, ("Humanoid", 2): 1.5, ("Humanoid", 5): 1.5,
+                  ("Humanoid", 10): 1.5}
+ES_OVERHEAD_MAX = 0.01
+ACTOR_MIN_RATIO = 0.9
+REPLAY_MIN_RATE = 1e6
+REPLAY_P99_MAX_MS = 1.0
+TRAIN_1M_MAX_MIN = 45.0
+
+
+def log(msg):
+    print(f"[perf {time.strftime('%H:%M:%S')}] {msg}", file=sys.stderr, flush=True)
+
+
+def median(values):
+    return statistics.median(values) if values else float("nan")
+
+
+def bin_path(rel):
+    return os.path.join(BUILD, rel)
+
+
+def run_json(cmd, env=None, timeout=600):
+    """Runs a bench binary to completion; returns its JSON lines. A failure raises with the end of stderr."""
+    p = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=timeout)
+    if p.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} exited {p.returncode}:\n{p.stderr[-2000:]}")
+    return [json.loads(line) for line in p.stdout.splitlines() if line.startswith("{")]
+
+
+@contextlib.contextmanager
+def spawned(cmd, log_path):
+    """A background process for the duration of a with block, stopped by SIGTERM (then SIGKILL) at its end."""
+    with open(log_path, "w") as out:
+        proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGTERM)
+            try:
+                proc.wait(60)  # es-launch stops its processes in turn; es-replay may write a snapshot
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+
+def free_ports(n):
+    """n loopback ports free right now (held open together, so they differ)."""
+    socks = [socket.socket() for _ in range(n)]
+    for s in socks:
+        s.bind(("127.0.0.1", 0))
+    ports = [s.getsockname()[1] for s in socks]
+    for s in socks:
+        s.close()
+    return ports
+
+
+def rss_bytes(pid):
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) * 1024
+    raise RuntimeError(f"no VmRSS for pid {pid}")
+
+
+def machine_info():
+    cpu, flags = "unknown", ""
+    with open("/proc/cpuinfo") as f:
+        for line in f:
+            key, _, value = line.partition(":")
+            if key.strip() == "model name" and cpu == "unknown":
+                cpu = value.strip()
+            elif key.strip() == "flags" and not flags:
+                flags = value
+    git = ["git", "-C", ROOT]
+    commit = subprocess.run(git + ["rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    dirty = subprocess.run(git + ["status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                           text=True).stdout.strip() != ""
+    return {"cpu_model": cpu, "cores": os.cpu_count(), "avx512f": "avx512f" in flags.split(),
+            "kernel": platform.release(), "commit": commit, "dirty": dirty,
+            "date": datetime.datetime.now().isoformat(timespec="seconds"), "load_start": os.getloadavg()[0]}
+
+
+# ---------------------------------------------------------------------------------------------------- learner
+
+def learner_case(algo, k, dims, es_alpha=0.2):
+    obs, act = DIMS[dims]
+    return f"{algo}:{k}:{obs}:{act}:{es_alpha:g}"
+
+
+def learner(p):
+    cases = [learner_case(a, k, d) for d in DIMS for a, k in LEARNER_CONFIGS]
+    cpp = [bin_path("bench/learner_bench")]
+    peer = [PEER_PYTHON, os.path.join(ROOT, "bench/torch_peer.py"), "--seconds", str(p["learner_s"])]
+    peer += [a for c in cases for a in ("--case", c)]
+    # 2 C++ threads only when asking for them starts a second thread in the agent (learner_bench counts them).
+    probe = run_json(cpp + ["--threads", "2", "--seconds", "0.01", "--case", cases[0]])
+    cpp_threads = [1, 2] if probe[0]["threads_effective"] > 1 else [1]
+    # ES overhead is a difference of a percent or so, below the load noise of a shared machine between runs
+    # seconds apart, so α = 0.2 and α = 0 alternate in short runs of one process and are compared pair by pair.
+    es_pairs = [(learner_case("td3", k, "Hopper"), learner_case("td3", k, "Hopper", 0.0)) for k in ES_KS]
+    es_cmd = cpp + ["--seconds", str(p["es_s"]), "--repeats", str(p["es_pairs"])]
+    es_cmd += [a for pair in es_pairs for c in pair for a in ("--case", c)]
+
+    samples, es_samples = [], []  # every JSON line; the learner table's tagged with who produced it
+    for r in range(p["rounds"]):
+        log(f"learner round {r + 1}/{p['rounds']}")
+        for t in cpp_threads:
+            cmd = cpp + ["--threads", str(t), "--seconds", str(p["learner_s"])]
+            samples += [dict(s, impl="cpp") for s in run_json(cmd + [a for c in cases for a in ("--case", c)])]
+        # Two peer threads are far slower here (each round costs tens of seconds), so fewer rounds of them.
+        for t in (1, 2) if r < p["peer2_rounds"] else (1,):
+            # One thread means one everywhere: torch's pool, OpenMP and OpenBLAS's own. OPENBLAS_CORETYPE is
+            # unset so OpenBLAS picks its AVX-512 kernels on this CPU (the environment may pin an AVX2 core).
+            env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_CORETYPE"}
+            env.update(OMP_NUM_THREADS=str(t), OPENBLAS_NUM_THREADS=str(t))
+            samples += [dict(s, impl="torch") for s in run_json(peer + ["--threads", str(t)], env=env)]
+        es_samples += run_json(es_cmd)
+
+    def rates(lines, case, **match):
+        return [s["updates_per_s"] for s in lines if s["case"] == case and all(s[k] == v for k, v in match.items())]
+
+    configs = []
+    for dims in DIMS:
+        for algo, k in LEARNER_CONFIGS:
+            case = learner_case(algo, k, dims)
+            gflop = next(s["gflop_per_update"] for s in samples if s["case"] == case and s["impl"] == "cpp")
+            # By the threads the agent really got: an algorithm the knob does not reach stays at 1.
+            cpp_by_threads = {t: median(r) for t in cpp_threads
+                              if (r := rates(samples, case, impl="cpp", threads_effective=t))}
+            peer_settings = {f"{t} thread{'s' * (t > 1)}, {v}": median(rates(samples, case, impl="torch", threads=t,
+                                                                             variant=v))
+                             for t in (1, 2) for v in ("loop", "stacked")}
+            best = max(peer_settings, key=peer_settings.get)
+            cpp_best = max(cpp_by_threads.values())
+            configs.append({
+                "algo": algo, "critics": k, "dims": dims, "case": case, "gflop_per_update": gflop,
+                "cpp_updates_per_s": {str(t): v for t, v in cpp_by_threads.items()},
+                "cpp_gflop_per_s": cpp_best * gflop,
+                "peer_updates_per_s": peer_settings, "peer_best_setting": best,
+                "peer_best_gflop_per_s": peer_settings[best] * gflop,
+                "ratio": cpp_best / peer_settings[best], "target_ratio": LEARNER_TARGET.get((dims, k)),
+            })
+
+    es = []
+    for k, (with_es, without) in zip(ES_KS, es_pairs):
+        a, b = rates(es_samples, with_es), rates(es_samples, without)
+        ratios = [y / x for x, y in zip(a, b)]  # update time at α = 0.2 over that at α = 0
+        quartiles = statistics.quantiles(ratios, n=4)
+        es.append({"algo": "td3", "critics": k, "dims": "Hopper", "pairs": len(ratios), "time_ratio": median(ratios),
+                   "overhead": median(ratios) - 1, "updates_per_s_alpha0": median(b),
+                   "updates_per_s_alpha02": median(a),
+                   # Half the interquartile range of the pair ratios: how finely this run could tell.
+                   "resolution": (quartiles[2] - quartiles[0]) / 2})
+    threads_note = ("" if all("2" in c["cpp_updates_per_s"] for c in configs) else
+                    "'=1': asked for 2 threads, the agent started no second one (no threading knob reaches it in "
+                    "this build), so 2-thread C++ = 1-thread")
+    return {"configs": configs, "es_overhead": es, "cpp_threads": cpp_threads, "threads_note": threads_note,
+            "torch": next((s.get("torch") for s in samples if s["impl"] == "torch"), None)}
+
+
+# ------------------------------------------------------------------------------------------------------ actor
+
+def replay_cmd(env, actor_port, learner_port, capacity):
+    """es-replay with a rate limiter that never holds either side: 1 sample per insert, a 1e12 error buffer."""
+    return [bin_path("replay/es-replay"), "--env", env, "--actor-bind", f"tcp://127.0.0.1:{actor_port}",
+            "--learner-bind", f"tcp://127.0.0.1:{learner_port}", "--min-size", "1", "--samples-per-insert", "1",
+            "--spi-tolerance", "1e12", "--capacity", str(capacity), "--snapshot-every-s", "0"]
+
+
+def actor(p, tmp):
+    lines = run_json([bin_path("bench/actor_bench"), "--seconds", str(p["actor_s"]), "--repeats", str(p["rounds"])]
+                     + [a for e in ENVS for a in ("--env", e)])
+    out = []
+    for env in ENVS:
+        log(f"actor: es-actor -> es-replay, {env}")
+        actor_port, learner_port, weights_port = free_ports(3)
+        with spawned(replay_cmd(env, actor_port, learner_port, 1_000_000), os.path.join(tmp, f"replay-{env}.log")):
+            watch = subprocess.Popen(
+                [bin_path("bench/replay_bench"), "watch-actor", "--env", env, "--replay",
+                 f"tcp://127.0.0.1:{learner_port}", "--weights-bind", f"tcp://127.0.0.1:{weights_port}",
+                 "--seconds", str(p["sent_s"])], stdout=subprocess.PIPE, text=True)
+            with spawned([bin_path("actor/es-actor"), "--env", env, "--replay", f"tcp://127.0.0.1:{actor_port}",
+                          "--learner", f"tcp://127.0.0.1:{weights_port}"], os.path.join(tmp, f"actor-{env}.log")):
+                stdout, _ = watch.communicate(timeout=120 + p["sent_s"])
+        if watch.returncode != 0:
+            raise RuntimeError(f"replay_bench watch-actor failed for {env}")
+        sent = [json.loads(l)["steps_per_s"] for l in stdout.splitlines() if l.startswith("{")]
+        raw = median([l["steps_per_s"] for l in lines if l["env"] == env and l["mode"] == "raw"])
+        noop = median([l["steps_per_s"] for l in lines if l["env"] == env and l["mode"] == "actor_noop"])
+        episode = next(l["steps"] for l in lines if l["env"] == env and l["mode"] == "episode_steps")
+        out.append({"env": env, "raw_steps_per_s": raw, "actor_noop_steps_per_s": noop,
+                    "es_actor_steps_per_s": median(sent), "noop_ratio": noop / raw, "sent_ratio": median(sent) / raw,
+                    "raw_episode_steps": episode})
+    return out
+
+
+# ----------------------------------------------------------------------------------------------------- replay
+
+def replay(p, tmp):
+    env, (obs, act) = "Hopper-v2", DIMS["Hopper"]
+    capacity = 2_000_000
+    actor_port, learner_port = free_ports(2)
+    bench = bin_path("bench/replay_bench")
+    common = ["--env", env, "--seconds", str(p["replay_s"])]
+    ingest, sample, memory_points = [], [], []
+    with spawned(replay_cmd(env, actor_port, learner_port, capacity), os.path.join(tmp, "replay.log")) as proc:
+        def size_and_rss():
+            size = run_json([bench, "sample", "--replay", f"tcp://127.0.0.1:{learner_port}", "--env", env,
+                             "--seconds", "0", "--batch-size", "1", "--latency-requests", "1"])[0]["replay_size"]
+            return size, rss_bytes(proc.pid)
+        for r in range(p["rounds"]):
+            log(f"replay round {r + 1}/{p['rounds']}")
+            for per_message in (16, 256):
+                for n in (1, 2, 4):
+                    ingest += run_json([bench, "ingest", "--replay", f"tcp://127.0.0.1:{actor_port}", "--actors",
+                                        str(n), "--transitions-per-message", str(per_message)] + common)
+                    if not memory_points:
+                        memory_points.append(size_and_rss())
+            sample += run_json([bench, "sample", "--replay", f"tcp://127.0.0.1:{learner_port}"] + common)
+        memory_points.append(size_and_rss())
+    (size0, rss0), (size1, rss1) = memory_points
+    rows = [{"actors": n, "transitions_per_message": m,
+             "transitions_per_s": median([x["transitions_per_s"] for x in ingest
+                                          if x["actors"] == n and x["transitions_per_message"] == m])}
+            for m in (16, 256) for n in (1, 2, 4)]
+    return {
+        "env": env, "ingest": rows,
+        "sample_transitions_per_s": median([x["transitions_per_s"] for x in sample]),
+        "p50_ms": median([x["p50_ms"] for x in sample]), "p99_ms": median([x["p99_ms"] for x in sample]),
+        # The ring buffer's layout: obs, next_obs, action, reward, terminated, truncated, all float32.
+        "bytes_per_transition_layout": 4 * (2 * obs + act + 3),
+        # The slope of es-replay's resident memory between two fill levels, so its fixed costs cancel.
+        "bytes_per_transition_rss": (rss1 - rss0) / (size1 - size0) if size1 > size0 else float("nan"),
+        "memory_fill": [size0, size1],
+    }
+
+
+# -------------------------------------------------------------------------------------------------------- e2e
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def e2e(p, tmp):
+    out = []
+    for actors in (1, 2):
+        log(f"e2e: es-launch, {actors} actor(s), {p['e2e_s']} s of training")
+        run_dir = os.path.join(tmp, f"launch-{actors}")
+        fleet = os.path.join(run_dir, "fleet.csv")
+        cmd = [os.path.join(ROOT, "deploy/es-launch"), "--actors", str(actors), "--run-dir", run_dir, "--bin", BUILD,
+               "--learner-args", "--fleet-every 2", "--", "--env", "Hopper-v2", "--algo", "td3",
+               "--steps", "100000000", "--eval-every", "100000000", "--eval-episodes", "1",
+               "--checkpoint-every", "0", "--seed", "0"]
+        with spawned(cmd, os.path.join(tmp, f"launch-{actors}.log")) as proc:
+            deadline = time.time() + 180
+            while not any(float(r["updates"]) > 0 for r in (read_csv(fleet) if os.path.exists(fleet) else [])):
+                if proc.poll() is not None or time.time() > deadline:
+                    raise RuntimeError(f"es-launch with {actors} actor(s) did not start training")
+                time.sleep(0.5)
+            time.sleep(p["e2e_s"])
+        # Windows while training; the first (it straddles the start) and the last (the shutdown) are left out.
+        rows = [r for r in read_csv(fleet) if float(r["updates"]) > 0][1:-1]
+        out.append({"actors": actors, "windows": len(rows),
+                    "env_steps_per_s": median([float(r["transitions_in_per_s"]) for r in rows]),
+                    "updates_per_s": median([float(r["updates_per_s"]) for r in rows]),
+                    # NaN while no actor acts with learned weights yet.
+                    "weight_lag_mean": median([float(r["weight_lag_mean"]) for r in rows
+                                               if r["weight_lag_mean"].lower() != "nan"]),
+                    "learner_wait_s": median([float(r["learner_wait_s"]) for r in rows])})
+    return out
+
+
+# ------------------------------------------------------------------------------------------------------ train
+
+def train(p, tmp):
+    log(f"es-train: Hopper, {p['train_steps']} steps ({TRAIN_START_STEPS} random)")
+    run_dir = os.path.join(tmp, "train")
+    cmd = [bin_path("learner/es-train"), "--env", "Hopper-v2", "--algo", "td3", "--steps", str(p["train_steps"]),
+           "--start-steps", str(TRAIN_START_STEPS), "--eval-every", "1000000", "--eval-episodes", "1",
+           "--log-every", "1000", "--checkpoint-every", "0", "--seed", "0", "--run-dir", run_dir]
+    with open(os.path.join(tmp, "train.log"), "w") as out:
+        subprocess.run(cmd, stdout=out, stderr=subprocess.STDOUT, check=True, timeout=900)
+    rows = read_csv(os.path.join(run_dir, "train.csv"))
+    # From the end of the first logged window on, so the first updates' start-up costs stay out.
+    first, last = rows[0], rows[-1]
+    steps = float(last["env_steps"]) - float(first["env_steps"])
+    per_10k = (float(last["wall_s"]) - float(first["wall_s"])) / steps * 1e4
+    return {"steps_timed": steps, "wall_s_per_10k": per_10k, "projected_1m_min": per_10k * 100 / 60,
+            "median_update_ms": median([float(r["update_ms"]) for r in rows])}
+
+
+# ------------------------------------------------------------------------------------------------------ table
+
+def verdict(ok):
+    return "PASS" if ok else "MISS"
+
+
+def report(info, profile, res):
+    """Prints the table; returns the checks (figure, value, target, verdict) for the JSON file."""
+    checks = []
+    lines = [f"es-rl performance, profile {profile}: commit {info['commit'][:12]}{' (dirty)' * info['dirty']}, "
+             f"{info['cpu_model']}, {info['cores']} cores{', AVX-512' * info['avx512f']}, "
+             f"load {info['load_start']:.1f} -> {info['load_end']:.1f}, {info['date']}"]
+
+    def check(name, value_text, target_text, ok):
+        checks.append({"figure": name, "value": value_text, "target": target_text, "verdict": verdict(ok)})
+        return f"{target_text:>8} {verdict(ok)}"
+
+    if "learner" in res:
+        L = res["learner"]
+        lines += ["", f"Learner: batch 256, 256-256 nets; updates/s (GFLOP/s); peer = PyTorch {L['torch']} at its "
+                  "best setting", *([f"  note: {L['threads_note']}"] if L["threads_note"] else [])]
+        lines.append(f"  {'config':<22}{'GFLOP/upd':>10}{'C++ 1 thr':>10}{'2 thr':>7}{'GFLOP/s':>9}{'peer upd/s':>12}"
+                     f"{'GFLOP/s':>9}  {'peer setting':<20}{'ratio':>7}")
+        for c in L["configs"]:
+            name = f"{c['algo']} K={c['critics']} {c['dims']}"
+            cpp = c["cpp_updates_per_s"]
+            two = f"{cpp['2']:.1f}" if "2" in cpp else "=1"
+            row = (f"  {name:<22}{c['gflop_per_update']:>10.3f}{cpp['1']:>10.1f}{two:>7}"
+                   f"{c['cpp_gflop_per_s']:>9.1f}{c['peer_updates_per_s'][c['peer_best_setting']]:>12.1f}"
+                   f"{c['peer_best_gflop_per_s']:>9.1f}  {c['peer_best_setting']:<20}{c['ratio']:>6.2f}x")
+            if c["target_ratio"]:
+                row += "  " + check(f"learner {name} C++/peer", f"{c['ratio']:.2f}x", f">={c['target_ratio']:g}x",
+                                    c["ratio"] >= c["target_ratio"])
+            lines.append(row)
+        lines += ["", "ES overhead: TD3 Hopper, update time at alpha 0.2 / alpha 0 (median of adjacent pairs)"]
+        for e in L["es_overhead"]:
+            lines.append(f"  K={e['critics']:<3} {e['updates_per_s_alpha0']:8.1f} vs {e['updates_per_s_alpha02']:8.1f} "
+                         f"upd/s  {100 * e['overhead']:+6.2f} % (+-{100 * e['resolution']:.1f} %)  " +
+                         check(f"ES overhead K={e['critics']}", f"{100 * e['overhead']:+.2f} %", "<=1 %",
+                               e["overhead"] <= ES_OVERHEAD_MAX))
+    if "actor" in res:
+        lines += ["", "Actor env steps/s vs a raw MuJoCo rollout (random controls, frame skip, obs copy, resets at "
+                  "the actor's episode length)",
+                  f"  {'env':<16}{'raw':>9}{'ActorLoop':>11}{'ratio':>7}{'es-actor->es-replay':>21}{'ratio':>7}"]
+        for a in res["actor"]:
+            lines.append(f"  {a['env']:<16}{a['raw_steps_per_s']:>9.0f}{a['actor_noop_steps_per_s']:>11.0f}"
+                         f"{100 * a['noop_ratio']:>6.0f}%{a['es_actor_steps_per_s']:>21.0f}"
+                         f"{100 * a['sent_ratio']:>6.0f}%  " +
+                         check(f"actor {a['env']} (sending included) / raw", f"{100 * a['sent_ratio']:.0f} %",
+                               ">=90 %", a["sent_ratio"] >= ACTOR_MIN_RATIO))
+    if "replay" in res:
+        R = res["replay"]
+        lines += ["", f"Replay server over loopback TCP ({R['env']})"]
+        for i in R["ingest"]:
+            name = f"ingest, {i['actors']} connection(s) x {i['transitions_per_message']}/msg"
+            lines.append(f"  {name:<40}{i['transitions_per_s'] / 1e6:>8.2f} M/s  " +
+                         check(f"replay {name}", f"{i['transitions_per_s'] / 1e6:.2f} M/s", ">=1 M/s",
+                               i["transitions_per_s"] >= REPLAY_MIN_RATE))
+        lines.append(f"  {'sampled by a learner, 256-batches':<40}{R['sample_transitions_per_s'] / 1e6:>8.2f} M/s  " +
+                     check("replay sampled", f"{R['sample_transitions_per_s'] / 1e6:.2f} M/s", ">=1 M/s",
+                           R["sample_transitions_per_s"] >= REPLAY_MIN_RATE))
+        lines.append(f"  {'256-batch latency p50 / p99':<40}{R['p50_ms']:>6.3f} / {R['p99_ms']:.3f} ms  " +
+                     check("replay p99 latency", f"{R['p99_ms']:.3f} ms", "<1 ms", R["p99_ms"] < REPLAY_P99_MAX_MS))
+        lines.append(f"  {'bytes per stored transition':<40}{R['bytes_per_transition_layout']:>8} (layout), "
+                     f"{R['bytes_per_transition_rss']:.1f} (RSS slope)")
+    if "e2e" in res:
+        lines += ["", "End to end: deploy/es-launch, Hopper-v2 TD3 (medians over fleet.csv windows)",
+                  f"  {'actors':<8}{'env steps/s':>12}{'updates/s':>11}{'weight lag':>12}{'learner wait':>14}"]
+        for e in res["e2e"]:
+            lines.append(f"  {e['actors']:<8}{e['env_steps_per_s']:>12.1f}{e['updates_per_s']:>11.1f}"
+                         f"{e['weight_lag_mean']:>12.0f}{e['learner_wait_s']:>13.2f}s  ({e['windows']} windows)")
+    if "train" in res:
+        T = res["train"]
+        lines += ["", "Single-process es-train, Hopper-v2 TD3 after the start phase",
+                  f"  {T['wall_s_per_10k']:.1f} s per 10k steps (median update {T['median_update_ms']:.2f} ms) -> "
+                  f"1M steps in {T['projected_1m_min']:.1f} min  " +
+                  check("es-train 1M steps", f"{T['projected_1m_min']:.1f} min", "<=45 min",
+                        T["projected_1m_min"] <= TRAIN_1M_MAX_MIN)]
+    print("\n".join(lines), flush=True)
+    return checks
+
+
+SECTIONS = {"learner": lambda p, tmp: learner(p), "actor": actor, "replay": replay, "e2e": e2e, "train": train}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="short runs (≤ 3 min): a check of the harness")
+    ap.add_argument("--out", default=None, help="JSON file (default runs/perf-<date>-<time>.json)")
+    ap.add_argument("--only", default=",".join(SECTIONS), help=f"comma-separated subset of {','.join(SECTIONS)}")
+    args = ap.parse_args()
+    profile = "quick" if args.quick else "full"
+    sections = args.only.split(",")
+    unknown = [s for s in sections if s not in SECTIONS]
+    if unknown:
+        ap.error(f"unknown section(s) {','.join(unknown)}")
+    out = args.out or os.path.join(ROOT, "runs", f"perf-{time.strftime('%Y%m%d-%H%M%S')}.json")
+    info = machine_info()
+    start = time.time()
+    tmp = tempfile.mkdtemp(prefix="es_perf.")
+    try:
+        res = {name: SECTIONS[name](PROFILES[profile], tmp) for name in sections}
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    info["load_end"] = os.getloadavg()[0]
+    info["wall_s"] = time.time() - start
+    checks = report(info, profile, res)
+    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    with open(out, "w") as f:
+        json.dump({"machine": info, "profile": profile, "settings": PROFILES[profile], "results": res,
+                   "checks": checks}, f, indent=1)
+    print(f"\n{sum(c['verdict'] == 'PASS' for c in checks)}/{len(checks)} targets met; "
+          f"{info['wall_s']:.0f} s; JSON in {out}")
+
+
+if __name__ == "__main__":
+    main()

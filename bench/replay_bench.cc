@@ -1,0 +1,255 @@
+// replay_bench: clients of a real es-replay over loopback, built from the library's own client code, so they
+// speak proto/es.proto exactly as es-actor and es-learner do. bench/perf.py starts es-replay (with a rate
+// limiter that never holds either side back) and runs one subcommand at a time against it:
+//   ingest        N actor connections (one thread each, a ReplaySink apiece, es-actor's message size and
+//                 window) sending one random batch over and over: transitions/s acknowledged, summed
+//   sample        a learner (ReplaySource, es-learner's prefetch) drawing batches: transitions/s; then one
+//                 request at a time on its own connection: p50/p99 request-to-decoded-batch latency
+//   watch-actor   publishes a policy (WeightPublisher, learner updates 1) to a real es-actor, so it acts with
+//                 inference and noise, and reads its env steps from the replay's stats: steps/s per window
+// One JSON line per measurement.
+
+#include <spdlog/sinks/stdout_color_sinks.h>
+
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
+#include <atomic>
+#include <thread>
+#include <vector>
+
+#include "actor/replay_sink.h"
+#include "bench/bench_util.h"
+#include "common/policy.h"
+#include "learner/agent_factory.h"
+#include "learner/replay_source.h"
+#include "learner/train_config.h"
+#include "learner/weight_publisher.h"
+
+namespace {
+
+using es::bench::Clock;
+using es::bench::seconds_since;
+
+struct Common {
+  std::string env = "Hopper-v2";
+  std::string endpoint;  // the es-replay socket this subcommand talks to
+  double seconds = 2.0;
+};
+
+std::shared_ptr<spdlog::logger> make_log() {
+  auto log = std::make_shared<spdlog::logger>("replay_bench", std::make_shared<spdlog::sinks::stderr_color_sink_mt>());
+  log->set_level(spdlog::level::warn);
+  return log;
+}
+
+es::wire::Identity identity(const Common& c, es::wire::Role role, const std::string& peer_id) {
+  const es::env::EnvSpec spec = es::env::make_env(c.env)->spec();
+  return {.role = role, .peer_id = peer_id, .env_id = c.env, .obs_dim = spec.obs_dim, .act_dim = spec.act_dim,
+          .algo = "td3"};
+}
+
+es::TransitionBatch random_batch(const es::wire::Identity& me, int n, uint64_t seed) {
+  es::Rng rng(seed);
+  es::TransitionBatch b;
+  b.resize(me.obs_dim, me.act_dim, n);
+  for (es::Matrix* m : {&b.obs, &b.next_obs, &b.action, &b.reward})
+    for (float& x : m->reshaped()) x = static_cast<float>(rng.uniform(-1, 1));
+  b.terminated.setZero();
+  b.truncated.setZero();
+  return b;
+}
+
+// A learner connection of its own, for requests one at a time: blocks until the replay accepts the Hello.
+class OneAtATime {
+ public:
+  OneAtATime(zmq::context_t& context, const Common& c, const std::string& peer_id,
+             std::shared_ptr<spdlog::logger> log)
+      : me_(identity(c, es::wire::ROLE_LEARNER, peer_id)), connection_(context, c.endpoint, me_, {}, std::move(log)) {
+    while (!connection_.in_session()) connection_.receive(0.1, false, &reply_);
+  }
+  // The reply to one SampleRequest of n (nullptr when none came within 5 s).
+  const es::wire::SampleReply* request(uint32_t n) {
+    es::wire::SampleRequest& r = *request_.mutable_sample_request();
+    r.set_request_id(next_id_++);
+    r.set_batch_size(n);
+    if (!connection_.send(request_)) return nullptr;
+    const auto start = Clock::now();
+    while (seconds_since(start) < 5.0) {
+      if (connection_.receive(0.1, true, &reply_) == es::ReplayConnection::Event::kMessage &&
+          reply_.has_sample_reply() && reply_.sample_reply().request_id() == r.request_id())
+        return &reply_.sample_reply();
+    }
+    return nullptr;
+  }
+  const es::wire::Identity& me() const { return me_; }
+
+ private:
+  es::wire::Identity me_;
+  es::ReplayConnection connection_;
+  es::wire::Envelope request_, reply_;
+  uint64_t next_id_ = 1;
+};
+
+void ingest(const Common& c, int actors, int per_message, int window) {
+  zmq::context_t context(1);
+  const auto log = make_log();
+  const std::atomic<bool> stop{false};
+  std::vector<double> rates(static_cast<size_t>(actors));
+  std::vector<std::thread> threads;
+  for (int i = 0; i < actors; ++i) {
+    threads.emplace_back([&, i] {
+      const es::wire::Identity me = identity(c, es::wire::ROLE_ACTOR, "bench-actor-" + std::to_string(i));
+      es::ReplaySink sink(context, c.endpoint, me, {.window = window}, log, stop);
+      const es::TransitionBatch batch = random_batch(me, per_message, static_cast<uint64_t>(i));
+      sink.connect();
+      for (const auto warm = Clock::now(); seconds_since(warm) < 0.2 * c.seconds;) sink.add(batch);
+      const int64_t acked = sink.counters().transitions_acked;
+      const auto start = Clock::now();
+      while (seconds_since(start) < c.seconds) sink.add(batch);
+      rates[static_cast<size_t>(i)] = static_cast<double>(sink.counters().transitions_acked - acked) /
+                                      seconds_since(start);
+      sink.drain(5.0);
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  double total = 0;
+  for (double r : rates) total += r;
+  es::bench::JsonLine()
+      .add("mode", "ingest")
+      .add("actors", actors)
+      .add("transitions_per_message", per_message)
+      .add("transitions_per_s", total)
+      .print();
+}
+
+double percentile(std::vector<double> v, double q) {
+  const auto k = static_cast<size_t>(q * static_cast<double>(v.size() - 1));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
+}
+
+void sample(const Common& c, int batch_size, int prefetch, int latency_requests) {
+  zmq::context_t context(1);
+  const auto log = make_log();
+  es::ReplaySource source(context, c.endpoint, identity(c, es::wire::ROLE_LEARNER, "bench-learner"),
+                          {.prefetch = prefetch, .wait_s = 5.0}, log);
+  es::TransitionBatch batch;
+  for (const auto warm = Clock::now(); seconds_since(warm) < 0.2 * c.seconds;) source.next(batch_size, &batch);
+  int64_t batches = 0;
+  const auto start = Clock::now();
+  while (seconds_since(start) < c.seconds) batches += source.next(batch_size, &batch) ? 1 : 0;
+  const double elapsed = seconds_since(start);
+  const double rate = elapsed > 0 ? static_cast<double>(batches) * batch_size / elapsed : 0.0;
+
+  // Latency: a learner's view of one round trip, from sending the request to holding the decoded batch.
+  OneAtATime client(context, c, "bench-latency", log);
+  std::vector<double> ms;
+  ms.reserve(static_cast<size_t>(latency_requests));
+  uint64_t size = 0;
+  for (int i = 0; i < latency_requests; ++i) {
+    const auto t = Clock::now();
+    const es::wire::SampleReply* reply = client.request(static_cast<uint32_t>(batch_size));
+    if (reply == nullptr) throw std::runtime_error("es-replay did not answer a sample request within 5 s");
+    const std::string error = es::wire::decode(*reply, client.me().obs_dim, client.me().act_dim, &batch);
+    if (!error.empty()) throw std::runtime_error("malformed sample: " + error);
+    ms.push_back(1e3 * seconds_since(t));
+    size = reply->stats().size();
+  }
+  es::bench::JsonLine()
+      .add("mode", "sample")
+      .add("batch_size", batch_size)
+      .add("transitions_per_s", rate)
+      .add("p50_ms", percentile(ms, 0.50))
+      .add("p99_ms", percentile(ms, 0.99))
+      .add("replay_size", static_cast<int64_t>(size))
+      .print();
+}
+
+void watch_actor(const Common& c, const std::string& weights_bind, double window_s) {
+  zmq::context_t context(1);
+  const auto log = make_log();
+  es::TrainConfig config;  // TD3's acting network, as es-learner would publish it
+  config.env = c.env;
+  es::finalize(config);
+  const es::env::EnvSpec spec = es::env::make_env(c.env)->spec();
+  const auto agent = es::make_agent(config, spec.obs_dim, es::ActionBox(spec.action_low, spec.action_high));
+  es::WeightPublisher publisher(context, weights_bind, identity(c, es::wire::ROLE_LEARNER, "bench-publisher"),
+                                es::layer_widths(agent->policy_spec()), log);
+  const auto params = agent->policy_params();
+  // learner_updates > 0: es-actor acts with these weights instead of at random.
+  publisher.publish(1, 1, {params.data(), static_cast<size_t>(params.size())});
+  OneAtATime client(context, c, "bench-watch", log);
+
+  // The actor's env steps as the replay last heard them; nullopt until it reports steps with the policy.
+  const auto actor_steps = [&]() -> std::optional<uint64_t> {
+    publisher.poll();
+    const es::wire::SampleReply* reply = client.request(1);
+    if (reply == nullptr) return std::nullopt;
+    for (const es::wire::ActorStats& a : reply->stats().actors())
+      if (a.policy_version() > 0 && a.env_steps() > 0) return a.env_steps();
+    return std::nullopt;
+  };
+  const auto wait_start = Clock::now();
+  std::optional<uint64_t> steps;
+  while (!(steps = actor_steps())) {
+    if (seconds_since(wait_start) > 60) throw std::runtime_error("no actor acting with the policy within 60 s");
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // past the actor's first-step costs
+  auto t0 = Clock::now();
+  uint64_t s0 = actor_steps().value_or(*steps);
+  for (const auto start = t0; seconds_since(start) < c.seconds;) {
+    std::this_thread::sleep_for(std::chrono::duration<double>(window_s));
+    const std::optional<uint64_t> s = actor_steps();
+    if (!s) throw std::runtime_error("the actor vanished from the replay's stats");
+    const auto t = Clock::now();
+    es::bench::JsonLine()
+        .add("mode", "actor_sent")
+        .add("env", c.env)
+        .add("steps_per_s", static_cast<double>(*s - s0) / std::chrono::duration<double>(t - t0).count())
+        .print();
+    t0 = t;
+    s0 = *s;
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"replay_bench: loopback clients of a running es-replay"};
+  app.require_subcommand(1);
+  Common c;
+  int actors = 1, per_message = 16, window = 4, batch_size = 256, prefetch = 4, latency_requests = 1000;
+  std::string weights_bind;
+  double window_s = 1.0;
+  const auto common = [&](CLI::App* sub, const char* endpoint_help) {
+    sub->add_option("--replay", c.endpoint, endpoint_help)->required();
+    sub->add_option("--env", c.env, "Env id (dimensions)")->capture_default_str();
+    sub->add_option("--seconds", c.seconds, "Timed seconds")->capture_default_str();
+  };
+  CLI::App* in = app.add_subcommand("ingest", "Actor connections inserting");
+  common(in, "es-replay's actor endpoint");
+  in->add_option("--actors", actors, "Connections, one thread each")->capture_default_str();
+  in->add_option("--transitions-per-message", per_message, "Transitions per message")->capture_default_str();
+  in->add_option("--window", window, "Unacknowledged messages per connection")->capture_default_str();
+  CLI::App* out = app.add_subcommand("sample", "A learner sampling, then request latency");
+  common(out, "es-replay's learner endpoint");
+  out->add_option("--batch-size", batch_size, "Transitions per request")->capture_default_str();
+  out->add_option("--prefetch", prefetch, "Requests in flight while sampling")->capture_default_str();
+  out->add_option("--latency-requests", latency_requests, "Requests timed one at a time")->capture_default_str();
+  CLI::App* watch = app.add_subcommand("watch-actor", "Publish weights to es-actor and time its env steps");
+  common(watch, "es-replay's learner endpoint");
+  watch->add_option("--weights-bind", weights_bind, "Endpoint the weight publisher binds")->required();
+  watch->add_option("--window-s", window_s, "Seconds per reported window")->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (*in) ingest(c, actors, per_message, window);
+    if (*out) sample(c, batch_size, prefetch, latency_requests);
+    if (*watch) watch_actor(c, weights_bind, window_s);
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "replay_bench: error: %s\n", e.what());
+    return 1;
+  }
+}
