@@ -21,16 +21,34 @@ void load_params(BinaryReader& r, nn::Mlp& net, const char* what) {
 }
 
 CriticEnsemble::CriticEnsemble(int obs_dim, int act_dim, int critics, const std::vector<int>& hidden, float lr,
-                               Rng& init_rng)
-    : obs_dim_(obs_dim) {
+                               Rng& init_rng, nn::ThreadPool* pool)
+    : obs_dim_(obs_dim),
+      pool_(pool),
+      whole_(pool != nullptr && pool->size() > 1 ? critics / pool->size() * pool->size() : 0),
+      grad_q_(static_cast<size_t>(critics)),
+      grad_action_(static_cast<size_t>(critics)),
+      q_sum_(static_cast<size_t>(critics)),
+      loss_(static_cast<size_t>(critics)) {
   if (critics < 2) throw std::invalid_argument("critic ensemble: --critics must be at least 2");
   const nn::MlpSpec spec{.input_dim = obs_dim + act_dim, .hidden = hidden, .output_dim = 1};
   for (int k = 0; k < critics; ++k) {
     critics_.emplace_back(spec);
+    // A critic that runs whole on one thread must not use the pool from inside it.
+    critics_.back().set_thread_pool(k < whole_ ? nullptr : pool);
     critics_.back().init_default(init_rng);
     targets_.push_back(critics_.back());
     optimizers_.emplace_back(critics_.back().num_params(), nn::AdamConfig{.lr = lr});
   }
+}
+
+template <typename Task>
+void CriticEnsemble::for_each_critic(Task&& task) {
+  if (whole_ > 0) {
+    pool_->run([&](int part, int parts) {
+      for (int k = part; k < whole_; k += parts) task(k);
+    });
+  }
+  for (int k = whole_; k < size(); ++k) task(k);
 }
 
 void CriticEnsemble::stage(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action) {
@@ -44,7 +62,8 @@ float CriticEnsemble::next_value(const Eigen::Ref<const Matrix>& next_obs, const
   stage(next_obs, next_action);
   q_next_.resize(size(), next_obs.cols());
   next_value->resize(1, next_obs.cols());
-  for (int k = 0; k < size(); ++k) q_next_.row(k) = targets_[k].forward(state_action_);
+  for_each_critic([&](int k) { targets_[k].forward(state_action_); });
+  for (int k = 0; k < size(); ++k) q_next_.row(k) = targets_[k].output();
   const float disagreement = penalized_next_value(q_next_, es, *next_value);
   if (subset.empty()) return disagreement;
   q_subset_.resize(static_cast<Eigen::Index>(subset.size()), next_obs.cols());
@@ -56,15 +75,19 @@ float CriticEnsemble::next_value(const Eigen::Ref<const Matrix>& next_obs, const
 float CriticEnsemble::regress(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action,
                               const Eigen::Ref<const Matrix>& target, float* q_mean) {
   stage(obs, action);
-  grad_q_.resize(1, obs.cols());
+  for_each_critic([&](int k) {
+    const Matrix& q = critics_[k].forward(state_action_);
+    q_sum_[k] = q.sum();
+    grad_q_[k].resize(1, obs.cols());
+    loss_[k] = nn::mse_loss(q, target, grad_q_[k]);
+    critics_[k].backward_params(grad_q_[k]);
+    optimizers_[k].step(critics_[k].params(), critics_[k].grads());
+  });
   float loss = 0.0f;
   double q_sum = 0.0;
   for (int k = 0; k < size(); ++k) {
-    const Matrix& q = critics_[k].forward(state_action_);
-    q_sum += q.sum();
-    loss += nn::mse_loss(q, target, grad_q_);
-    critics_[k].backward(grad_q_);
-    optimizers_[k].step(critics_[k].params(), critics_[k].grads());
+    q_sum += q_sum_[k];
+    loss += loss_[k];
   }
   *q_mean = static_cast<float>(q_sum / static_cast<double>(size() * obs.cols()));
   return loss;
@@ -73,18 +96,22 @@ float CriticEnsemble::regress(const Eigen::Ref<const Matrix>& obs, const Eigen::
 float CriticEnsemble::mean_q_action_gradient(const Eigen::Ref<const Matrix>& obs,
                                              const Eigen::Ref<const Matrix>& action, Matrix* grad_action) {
   stage(obs, action);
-  grad_q_.setConstant(1, obs.cols(), 1.0f / static_cast<float>(size()));
+  grad_mean_.setConstant(1, obs.cols(), 1.0f / static_cast<float>(size()));
+  for_each_critic([&](int k) {
+    q_sum_[k] = critics_[k].forward(state_action_).sum();
+    grad_action_[k] = critics_[k].backward(grad_mean_, /*want_param_grads=*/false, /*first_input_row=*/obs_dim_);
+  });
   grad_action->setZero(action.rows(), action.cols());
   double q_sum = 0.0;
   for (int k = 0; k < size(); ++k) {
-    q_sum += critics_[k].forward(state_action_).sum();
-    *grad_action += critics_[k].backward(grad_q_, /*want_param_grads=*/false).bottomRows(action.rows());
+    q_sum += q_sum_[k];
+    *grad_action += grad_action_[k];
   }
   return static_cast<float>(q_sum / static_cast<double>(size() * obs.cols()));
 }
 
 void CriticEnsemble::update_targets(float tau) {
-  for (int k = 0; k < size(); ++k) nn::polyak_update(targets_[k].params(), critics_[k].params(), tau);
+  for_each_critic([&](int k) { nn::polyak_update(targets_[k].params(), critics_[k].params(), tau); });
 }
 
 void CriticEnsemble::save(BinaryWriter& w) const {

@@ -2,6 +2,10 @@
 // K critics Q_k(s, a) with their target copies and optimizers — the part TD3, SAC and REDQ share. It computes
 // the ES-penalized bootstrap value from the target critics, regresses every critic to one target, and gives the
 // actor the gradient of the critics' mean with respect to the action. Allocates nothing at a fixed batch size.
+//
+// On a pool of T threads, T critics at a time run whole, one per thread (no thread waits on another inside a
+// critic), and the K mod T left over share each of their layers between the threads. Either way every critic
+// computes the same bits, and their results are combined in critic order: the number of threads changes nothing.
 
 #include <span>
 #include <vector>
@@ -16,7 +20,9 @@ namespace es {
 
 class CriticEnsemble {
  public:
-  CriticEnsemble(int obs_dim, int act_dim, int critics, const std::vector<int>& hidden, float lr, Rng& init_rng);
+  // The critics run on `pool` (nullptr: the caller's thread), which must outlive the ensemble.
+  CriticEnsemble(int obs_dim, int act_dim, int critics, const std::vector<int>& hidden, float lr, Rng& init_rng,
+                 nn::ThreadPool* pool = nullptr);
 
   int size() const { return static_cast<int>(critics_.size()); }
   const nn::Mlp& critic(int k) const { return critics_[k]; }
@@ -40,14 +46,24 @@ class CriticEnsemble {
 
  private:
   void stage(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action);
+  // Calls task(k) for every critic k, spread over the pool as the class comment says.
+  template <typename Task>
+  void for_each_critic(Task&& task);
 
   int obs_dim_;
+  nn::ThreadPool* pool_;
+  int whole_;  // critics 0 .. whole_ − 1 run whole on one thread each, T at a time
   std::vector<nn::Mlp> critics_, targets_;
   std::vector<nn::Adam> optimizers_;
   Matrix state_action_;  // (obs + act) x B
   Matrix q_next_;        // K x B (or |subset| x B)
   Matrix q_subset_;
-  Matrix grad_q_;        // 1 x B
+  Matrix grad_mean_;     // 1 x B, d mean_k Q_k / d Q_k
+  // Per critic, so that critics on different threads never share a buffer.
+  std::vector<Matrix> grad_q_;       // 1 x B
+  std::vector<Matrix> grad_action_;  // act x B
+  std::vector<double> q_sum_;
+  std::vector<float> loss_;
 };
 
 // Writes a network's parameter count and values; load_params refuses another count, naming `what`.

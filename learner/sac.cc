@@ -12,9 +12,10 @@ Sac::Sac(int obs_dim, ActionBox box, SacConfig config, uint64_t seed)
     : box_(std::move(box)),
       config_(std::move(config)),
       rng_(seed),
+      pool_(config_.threads),
       actor_(gaussian_policy_spec(obs_dim, box_.dim(), config_.hidden)),
       actor_opt_(actor_.num_params(), {.lr = config_.actor_lr}),
-      critics_(obs_dim, box_.dim(), config_.critics, config_.hidden, config_.critic_lr, rng_),
+      critics_(obs_dim, box_.dim(), config_.critics, config_.hidden, config_.critic_lr, rng_, &pool_),
       log_alpha_(Vector::Constant(1, std::log(config_.initial_alpha))),
       grad_log_alpha_(1),
       alpha_opt_(1, {.lr = config_.alpha_lr}),
@@ -25,6 +26,7 @@ Sac::Sac(int obs_dim, ActionBox box, SacConfig config, uint64_t seed)
   if (!(config_.initial_alpha > 0)) throw std::invalid_argument("sac: --initial-alpha must be positive");
   if (config_.target_entropy == 0.0f) config_.target_entropy = -static_cast<float>(box_.dim());
   actor_.init_default(rng_);
+  actor_.set_thread_pool(&pool_);
   std::iota(all_critics_.begin(), all_critics_.end(), 0);
 }
 
@@ -62,7 +64,7 @@ UpdateStats Sac::update(const TransitionBatch& batch) {
   grad_action_ *= -1.0f / static_cast<float>(b);
   grad_log_prob_.setConstant(1, b, alpha / static_cast<float>(b));
   tanh_gaussian_backward(draw_, box_, grad_action_, grad_log_prob_, &grad_out_);
-  actor_.backward(grad_out_);
+  actor_.backward_params(grad_out_);
   actor_opt_.step(actor_.params(), actor_.grads());
   stats.actor_loss = alpha * draw_.log_prob.mean() - q;
 

@@ -30,6 +30,7 @@ struct SacConfig {
   int target_subset = 0;        // critics in the target minimum; 0: all (SAC), 2: REDQ's M
   int policy_delay = 1;         // critic updates per actor (and α) update; REDQ: its UTD, 20
   EsConfig es;
+  int threads = 1;              // threads sharing each product; results are the same bits for any count
 };
 
 // REDQ's target subset: *out = m distinct entries of *pool, uniformly (a partial Fisher–Yates shuffle of pool,
@@ -54,6 +55,7 @@ class Sac final : public Agent {
   SacConfig config_;
   Rng rng_;
   int64_t updates_ = 0;
+  nn::ThreadPool pool_;  // before the networks that run on it
   nn::Mlp actor_;
   nn::Adam actor_opt_;
   CriticEnsemble critics_;

@@ -10,13 +10,16 @@ Td3::Td3(int obs_dim, ActionBox box, Td3Config config, uint64_t seed)
     : box_(std::move(box)),
       config_(std::move(config)),
       rng_(seed),
+      pool_(config_.threads),
       actor_(deterministic_policy_spec(obs_dim, box_.dim(), config_.hidden)),
       actor_target_(actor_.spec()),
       actor_opt_(actor_.num_params(), {.lr = config_.actor_lr}),
-      critics_(obs_dim, box_.dim(), config_.critics, config_.hidden, config_.critic_lr, rng_) {
+      critics_(obs_dim, box_.dim(), config_.critics, config_.hidden, config_.critic_lr, rng_, &pool_) {
   if (config_.policy_delay < 1) throw std::invalid_argument("td3: policy delay must be at least 1");
   actor_.init_default(rng_);
   actor_target_.params() = actor_.params();
+  actor_.set_thread_pool(&pool_);
+  actor_target_.set_thread_pool(&pool_);
 }
 
 void Td3::to_box(const Matrix& pre, Matrix* action) const {
@@ -44,8 +47,10 @@ UpdateStats Td3::update(const TransitionBatch& batch) {
   to_box(actor_.forward(batch.obs), &action_);
   stats.actor_loss = -critics_.mean_q_action_gradient(batch.obs, action_, &grad_action_);
   // dL/d(tanh output) = −(dQ/da ⊙ half_range) / B for L = −mean_j Q(s_j, π(s_j)).
-  grad_action_.array().colwise() *= box_.half_range.array() * (-1.0f / static_cast<float>(batch.size()));
-  actor_.backward(grad_action_);
+  // (The factor goes through a member: Eigen would evaluate the expression into a heap temporary.)
+  grad_scale_ = box_.half_range * (-1.0f / static_cast<float>(batch.size()));
+  grad_action_.array().colwise() *= grad_scale_.array();
+  actor_.backward_params(grad_action_);
   actor_opt_.step(actor_.params(), actor_.grads());
   nn::polyak_update(actor_target_.params(), actor_.params(), config_.tau);
   critics_.update_targets(config_.tau);

@@ -24,6 +24,7 @@ struct Td3Config {
   float noise_clip = 0.5f;    // and its clip, same units
   int policy_delay = 2;       // actor and target networks update every policy_delay critic steps
   EsConfig es;
+  int threads = 1;            // threads sharing each product; results are the same bits for any count
 };
 
 class Td3 final : public Agent {
@@ -45,11 +46,13 @@ class Td3 final : public Agent {
   Td3Config config_;
   Rng rng_;
   int64_t updates_ = 0;
+  nn::ThreadPool pool_;  // before the networks that run on it
   nn::Mlp actor_, actor_target_;
   nn::Adam actor_opt_;
   CriticEnsemble critics_;
   // Workspace, sized once per batch size.
   Matrix action_, next_value_, target_, grad_action_;
+  Vector grad_scale_;
 };
 
 }  // namespace es

@@ -3,6 +3,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "common/nn/packet_ops.h"
+
 namespace es::nn {
 namespace {
 
@@ -14,52 +16,43 @@ void check_same_shape(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const 
   }
 }
 
+void check_activation(Activation activation, const char* what) {
+  if (static_cast<unsigned>(activation) > static_cast<unsigned>(Activation::kTanh)) {
+    throw std::invalid_argument(std::string(what) + ": invalid activation value");
+  }
+}
+
+// out = op(a, b) element-wise over same-shaped matrices, in one pass where all three are contiguous.
+template <typename Op>
+void transform(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> out, Op op) {
+  const Eigen::Index rows = out.rows();
+  if (a.outerStride() == rows && b.outerStride() == rows && out.outerStride() == rows) {
+    detail::transform_packets(a.data(), b.data(), out.data(), out.size(), op);
+    return;
+  }
+  for (Eigen::Index j = 0; j < out.cols(); ++j) {
+    detail::transform_packets(a.col(j).data(), b.col(j).data(), out.col(j).data(), rows, op);
+  }
+}
+
 }  // namespace
 
 void apply_activation(Activation activation, const Eigen::Ref<const Matrix>& pre, Eigen::Ref<Matrix> out) {
   check_same_shape(pre, out, "apply_activation");
-  const auto x = pre.array();
-  switch (activation) {
-    case Activation::kIdentity:
-      if (out.data() != pre.data()) out = pre;
-      return;
-    case Activation::kRelu:
-      out.array() = x.max(0.0f);
-      return;
-    case Activation::kElu:
-      // Branch-free form: for x > 0 the expm1 term is expm1(0) = 0, and clamping first keeps exp from overflowing.
-      out.array() = x.max(0.0f) + x.min(0.0f).expm1();
-      return;
-    case Activation::kTanh:
-      out.array() = x.tanh();
-      return;
-  }
-  throw std::invalid_argument("apply_activation: invalid activation value");
+  check_activation(activation, "apply_activation");
+  transform(pre, pre, out, [activation](const detail::Packet& x, const detail::Packet&) {
+    return detail::activate(activation, x);
+  });
 }
 
-void activation_backward(Activation activation, const Eigen::Ref<const Matrix>& pre,
-                         const Eigen::Ref<const Matrix>& post, const Eigen::Ref<const Matrix>& grad_post,
-                         Eigen::Ref<Matrix> grad_pre) {
-  check_same_shape(pre, post, "activation_backward");
-  check_same_shape(pre, grad_post, "activation_backward");
-  check_same_shape(pre, grad_pre, "activation_backward");
-  const auto g = grad_post.array();
-  switch (activation) {
-    case Activation::kIdentity:
-      if (grad_pre.data() != grad_post.data()) grad_pre = grad_post;
-      return;
-    case Activation::kRelu:
-      grad_pre.array() = (pre.array() > 0.0f).select(g, 0.0f);
-      return;
-    case Activation::kElu:
-      // For x <= 0, d/dx (e^x - 1) = e^x = post + 1, which saves recomputing the exponential.
-      grad_pre.array() = (pre.array() > 0.0f).select(g, g * (post.array() + 1.0f));
-      return;
-    case Activation::kTanh:
-      grad_pre.array() = g * (1.0f - post.array().square());
-      return;
-  }
-  throw std::invalid_argument("activation_backward: invalid activation value");
+void activation_backward(Activation activation, const Eigen::Ref<const Matrix>& post,
+                         const Eigen::Ref<const Matrix>& grad_post, Eigen::Ref<Matrix> grad_pre) {
+  check_same_shape(post, grad_post, "activation_backward");
+  check_same_shape(post, grad_pre, "activation_backward");
+  check_activation(activation, "activation_backward");
+  transform(post, grad_post, grad_pre, [activation](const detail::Packet& p, const detail::Packet& g) {
+    return detail::activation_grad(activation, p, g);
+  });
 }
 
 Activation activation_from_string(std::string_view name) {

@@ -1,11 +1,15 @@
 #include "common/nn/gemm.h"
 
+#include <algorithm>
 #include <cstdint>
 #include <stdexcept>
 
 #include <Eigen/Dense>
 
-// Gemm::accumulate calls Eigen internals whose signatures are those of the 3.4 series.
+#include "common/nn/packet_ops.h"
+#include "common/nn/thread_pool.h"
+
+// run_eigen calls Eigen internals whose signatures are those of the 3.4 series.
 static_assert(EIGEN_VERSION_AT_LEAST(3, 4, 0), "es_nn needs Eigen 3.4");
 static_assert(!EIGEN_VERSION_AT_LEAST(3, 4, 90), "Gemm uses Eigen 3.4 internals; check them before upgrading");
 
@@ -13,6 +17,154 @@ namespace es::nn {
 namespace {
 
 using Eigen::Index;
+using detail::kPacketSize;
+using detail::Packet;
+using Kind = Epilogue::Kind;
+
+// The register tile: kPanel packets of rows by kTileCols columns of accumulators, plus one packet of A per row
+// packet, within the register file (AVX-512: 24 + 4 of 32; 16 registers: 12 + 2).
+constexpr int kPanel = EIGEN_ARCH_DEFAULT_NUMBER_OF_REGISTERS >= 32 ? 4 : 2;
+constexpr int kTileCols = 6;
+constexpr Index kPanelRows = kPanel * kPacketSize;
+
+// The element-wise tail for one packet of rows of C; aux points at the packet's bias, post or old C entries.
+template <Kind kKind>
+EIGEN_ALWAYS_INLINE Packet finish(const Epilogue& ep, const Packet& acc, const float* aux) {
+  using namespace Eigen::internal;
+  if constexpr (kKind == Kind::kAccumulate) return padd(ploadu<Packet>(aux), acc);
+  if constexpr (kKind == Kind::kAssign) return acc;
+  if constexpr (kKind == Kind::kBiasActivation) return detail::activate(ep.activation, padd(acc, ploadu<Packet>(aux)));
+  if constexpr (kKind == Kind::kActivationGrad) return detail::activation_grad(ep.activation, ploadu<Packet>(aux), acc);
+}
+
+// Where finish reads for rows [i, i + packet) of column j of C (c_ij is that packet's address in C).
+template <Kind kKind>
+EIGEN_ALWAYS_INLINE const float* aux_at(const Epilogue& ep, float* c_ij, Index i, Index j) {
+  if constexpr (kKind == Kind::kAccumulate) return c_ij;
+  if constexpr (kKind == Kind::kBiasActivation) return ep.aux + i;
+  if constexpr (kKind == Kind::kActivationGrad) return ep.aux + i + j * ep.aux_stride;
+  return nullptr;
+}
+
+// Stores the first `valid` rows of one packet of C through the epilogue. A partial packet goes through a buffer,
+// so that its elements get exactly the instructions a full packet's do.
+template <Kind kKind>
+EIGEN_ALWAYS_INLINE void store(const Epilogue& ep, const Packet& acc, float* c_ij, Index i, Index j, Index valid) {
+  const float* aux = aux_at<kKind>(ep, c_ij, i, j);
+  if (valid >= kPacketSize) {
+    Eigen::internal::pstoreu(c_ij, finish<kKind>(ep, acc, aux));
+    return;
+  }
+  alignas(EIGEN_MAX_ALIGN_BYTES) float in[kPacketSize] = {}, out[kPacketSize];
+  if (aux != nullptr) std::copy(aux, aux + valid, in);
+  Eigen::internal::pstore(out, finish<kKind>(ep, acc, in));
+  std::copy(out, out + valid, c_ij);
+}
+
+// C(i0 + [0, rows), j0 + [0, cols)) ← epilogue(Σ_p A(·, p) B(p, ·)), with A(i0 + r, p) at a[r + p * a_step] and
+// B(p, j0 + t) at b[p * b_step + t * b_col]. rows ≤ kMv packets, cols ≤ kTileCols; missing columns repeat the
+// last one, so that every load stays inside B. Each element is one multiply-add chain over p = 0, 1, …, k − 1.
+template <int kMv, Kind kKind>
+EIGEN_ALWAYS_INLINE void tile(const Epilogue& ep, Index k, const float* a, Index a_step, const float* b, Index b_step,
+                              Index b_col, float* c, Index ldc, Index i0, Index j0, Index rows, Index cols) {
+  using namespace Eigen::internal;
+  Index offset[kTileCols];
+  for (int t = 0; t < kTileCols; ++t) offset[t] = std::min<Index>(t, cols - 1) * b_col;
+  Packet acc[kTileCols][kMv];
+  for (int t = 0; t < kTileCols; ++t)
+    for (int v = 0; v < kMv; ++v) acc[t][v] = pset1<Packet>(0.0f);
+  for (Index p = 0; p < k; ++p, a += a_step, b += b_step) {
+    Packet av[kMv];
+    for (int v = 0; v < kMv; ++v) av[v] = ploadu<Packet>(a + v * kPacketSize);
+    for (int t = 0; t < kTileCols; ++t) {
+      const Packet bt = pset1<Packet>(b[offset[t]]);
+      for (int v = 0; v < kMv; ++v) acc[t][v] = pmadd(av[v], bt, acc[t][v]);
+    }
+  }
+  for (int t = 0; t < kTileCols; ++t) {
+    if (t >= cols) break;
+    for (int v = 0; v < kMv; ++v) {
+      store<kKind>(ep, acc[t][v], c + v * kPacketSize + t * ldc, i0 + v * kPacketSize, j0 + t, rows - v * kPacketSize);
+    }
+  }
+}
+
+// dst[p * width + r] = A(i + r, p) for r < rows, 0 up to width: one row panel, packed so that its packets load
+// contiguously and never past the matrix. A(i, p) is at a[i * row_stride + p * col_stride].
+void pack_panel(const float* a, Index row_stride, Index col_stride, Index i, Index rows, Index k, Index width,
+                float* dst) {
+  Index p0 = 0;
+  if (col_stride == 1) {
+    // A transposed operand: whole packet × packet blocks go through registers, transposed.
+    using Block = Eigen::internal::PacketBlock<Packet, kPacketSize>;
+    const Index full_rows = rows / kPacketSize * kPacketSize;
+    for (; p0 + kPacketSize <= k; p0 += kPacketSize) {
+      for (Index r = 0; r < full_rows; r += kPacketSize) {
+        Block block;
+        for (int q = 0; q < kPacketSize; ++q) {
+          block.packet[q] = Eigen::internal::ploadu<Packet>(a + (i + r + q) * row_stride + p0);
+        }
+        Eigen::internal::ptranspose(block);
+        for (int q = 0; q < kPacketSize; ++q) Eigen::internal::pstoreu(dst + (p0 + q) * width + r, block.packet[q]);
+      }
+      for (Index p = p0; p < p0 + kPacketSize; ++p) {
+        for (Index r = full_rows; r < rows; ++r) dst[p * width + r] = a[(i + r) * row_stride + p];
+      }
+    }
+  }
+  for (Index p = p0; p < k; ++p) {
+    for (Index r = 0; r < rows; ++r) dst[p * width + r] = a[(i + r) * row_stride + p * col_stride];
+  }
+  for (Index p = 0; p < k; ++p) std::fill(dst + p * width + rows, dst + (p + 1) * width, 0.0f);
+}
+
+struct Operands {
+  const float* a;
+  Index a_row, a_col;  // A(i, p) at a[i * a_row + p * a_col]
+  const float* b;
+  Index b_step, b_col;  // B(p, j) at b[p * b_step + j * b_col]
+};
+
+template <int kMv, Kind kKind>
+void panel_tile(const Epilogue& ep, Index k, const float* a, Index a_step, const Operands& o, float* c, Index ldc,
+                Index i, Index j, Index rows, Index cols) {
+  tile<kMv, kKind>(ep, k, a, a_step, o.b + j * o.b_col, o.b_step, o.b_col, c + i + j * ldc, ldc, i, j, rows, cols);
+}
+
+// The block rows × cols of C. Row panels are packed where A's rows are not contiguous (a transposed A) or would
+// be read past their end (a partial last packet); otherwise A is read in place.
+template <Kind kKind>
+void blocked(const Epilogue& ep, const Operands& o, Range rows, Range cols, Index k, float* c, Index ldc,
+             float* workspace) {
+  const bool pack_all = o.a_row != 1;
+  const bool pack_last = rows.end % kPacketSize != 0;
+  for (Index j = cols.begin; j < cols.end; j += kTileCols) {
+    const Index tile_cols = std::min<Index>(kTileCols, cols.end - j);
+    for (Index i = rows.begin; i < rows.end; i += kPanelRows) {
+      const Index panel_rows = std::min(kPanelRows, rows.end - i);
+      const int mv = static_cast<int>((panel_rows + kPacketSize - 1) / kPacketSize);
+      const float* a = o.a + i;
+      Index a_step = o.a_col;
+      if (pack_all || (pack_last && i + panel_rows == rows.end)) {
+        // Packed on the first column tile; a panel starts after the full ones before it.
+        float* panel = pack_all ? workspace + (i - rows.begin) * k : workspace;
+        a_step = mv * kPacketSize;
+        if (j == cols.begin) pack_panel(o.a, o.a_row, o.a_col, i, panel_rows, k, a_step, panel);
+        a = panel;
+      }
+      switch (mv) {
+        case 1: panel_tile<1, kKind>(ep, k, a, a_step, o, c, ldc, i, j, panel_rows, tile_cols); break;
+        case 2: panel_tile<2, kKind>(ep, k, a, a_step, o, c, ldc, i, j, panel_rows, tile_cols); break;
+        case 3:
+          if constexpr (kPanel >= 3) panel_tile<3, kKind>(ep, k, a, a_step, o, c, ldc, i, j, panel_rows, tile_cols);
+          break;
+        case 4:
+          if constexpr (kPanel >= 4) panel_tile<4, kKind>(ep, k, a, a_step, o, c, ldc, i, j, panel_rows, tile_cols);
+          break;
+      }
+    }
+  }
+}
 
 // Lends caller-owned packing buffers and precomputed blocking sizes to Eigen's kernel.
 class BorrowedBlocking : public Eigen::internal::level3_blocking<float, float> {
@@ -38,8 +190,10 @@ void packed_product(Index m, Index n, Index k, const float* a, Index lda, const 
 
 Gemm::Gemm(Op op, Index m, Index n, Index k) : op_(op), m_(m), n_(n), k_(k) {
   if (m < 0 || n < 0 || k < 0) throw std::invalid_argument("Gemm: negative dimension");
-  // Same dispatch as Eigen's: tiny products go coefficient-wise and vector-shaped ones to GEMV.
-  packed_ = m > 0 && n > 0 && k > 0 && m != 1 && n != 1 && m + n + k >= EIGEN_GEMM_TO_COEFFBASED_THRESHOLD;
+  // Below a few columns our tile would mostly compute repeated columns; Eigen's matrix-vector path wins there.
+  blocked_ = m >= kBlockedMinRows && n >= kTileCols / 2;
+  // Otherwise the same dispatch as Eigen's: tiny products go coefficient-wise and vector-shaped ones to GEMV.
+  packed_ = !blocked_ && m > 0 && n > 0 && k > 0 && m != 1 && n != 1 && m + n + k >= EIGEN_GEMM_TO_COEFFBASED_THRESHOLD;
   if (!packed_) return;
   kc_ = k;
   mc_ = m;
@@ -49,44 +203,93 @@ Gemm::Gemm(Op op, Index m, Index n, Index k) : op_(op), m_(m), n_(n), k_(k) {
   rhs_block_ = kc_ * nc_;
 }
 
-void Gemm::accumulate(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b,
-                      Eigen::Ref<Matrix> c, float* workspace) const {
+Index Gemm::workspace_size() const {
+  if (blocked_) return (op_ == Op::kTN ? (m_ + kPacketSize - 1) / kPacketSize * kPacketSize : kPanelRows) * k_;
+  return packed_ ? padded(lhs_block_) + rhs_block_ : 0;
+}
+
+void Gemm::run(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
+               const Epilogue& ep, float* workspace, int part, int parts) const {
   const bool ta = op_ == Op::kTN;
   const bool tb = op_ == Op::kNT;
   if ((ta ? a.cols() : a.rows()) != m_ || (ta ? a.rows() : a.cols()) != k_ ||
       (tb ? b.cols() : b.rows()) != k_ || (tb ? b.rows() : b.cols()) != n_ || c.rows() != m_ || c.cols() != n_) {
-    throw std::invalid_argument("Gemm::accumulate: operand shapes differ from the planned product");
+    throw std::invalid_argument("Gemm::run: operand shapes differ from the planned product");
   }
-  if (!packed_) {
-    if (m_ == 0 || n_ == 0 || k_ == 0) return;
-    switch (op_) {
-      case Op::kNN: c.noalias() += a * b; break;
-      case Op::kNT: c.noalias() += a * b.transpose(); break;
-      case Op::kTN: c.noalias() += a.transpose() * b; break;
-    }
-    return;
-  }
+  if (ep.kind == Kind::kActivationGrad && ep.aux == nullptr) throw std::invalid_argument("Gemm::run: no post");
+  if (ep.kind == Kind::kBiasActivation && ep.aux == nullptr) throw std::invalid_argument("Gemm::run: no bias");
 #if EIGEN_MAX_ALIGN_BYTES > 0
-  // The kernel reads the packed blocks with aligned packet loads.
-  if (reinterpret_cast<std::uintptr_t>(workspace) % EIGEN_MAX_ALIGN_BYTES != 0) {
-    throw std::invalid_argument("Gemm::accumulate: workspace is not aligned to EIGEN_MAX_ALIGN_BYTES");
+  // Eigen's kernel reads the packed blocks with aligned packet loads.
+  if (workspace_size() > 0 && reinterpret_cast<std::uintptr_t>(workspace) % EIGEN_MAX_ALIGN_BYTES != 0) {
+    throw std::invalid_argument("Gemm::run: workspace is not aligned to EIGEN_MAX_ALIGN_BYTES");
   }
 #endif
-  BorrowedBlocking blocking(mc_, nc_, kc_, workspace, workspace + padded(lhs_block_));
-  // A transposed column-major operand is the same memory read as row-major with the same stride.
-  switch (op_) {
-    case Op::kNN:
-      packed_product<Eigen::ColMajor, Eigen::ColMajor>(m_, n_, k_, a.data(), a.outerStride(), b.data(),
-                                                       b.outerStride(), c.data(), c.outerStride(), blocking);
-      break;
-    case Op::kNT:
-      packed_product<Eigen::ColMajor, Eigen::RowMajor>(m_, n_, k_, a.data(), a.outerStride(), b.data(),
-                                                       b.outerStride(), c.data(), c.outerStride(), blocking);
-      break;
-    case Op::kTN:
-      packed_product<Eigen::RowMajor, Eigen::ColMajor>(m_, n_, k_, a.data(), a.outerStride(), b.data(),
-                                                       b.outerStride(), c.data(), c.outerStride(), blocking);
-      break;
+  if (!blocked_) {
+    if (part == 0) run_eigen(a, b, c, ep, workspace);
+    return;
+  }
+  // Parts share the columns of C where there are enough to go round, each part then writing one contiguous
+  // stretch of C (interleaved rows would have the cores' prefetchers fight over each other's cache lines);
+  // otherwise whole packets of rows, so that a packet's lanes are the same however the rows are shared.
+  const bool by_columns = n_ >= kTileCols * 4 * parts;
+  const Range rows = by_columns ? Range{0, m_} : split(m_, kPacketSize, part, parts);
+  const Range cols = by_columns ? split(n_, kTileCols, part, parts) : Range{0, n_};
+  if (rows.size() == 0 || cols.size() == 0) return;
+  // A transposed column-major operand is the same memory read along the other index.
+  const Operands o{.a = a.data(),
+                   .a_row = ta ? a.outerStride() : 1,
+                   .a_col = ta ? 1 : a.outerStride(),
+                   .b = b.data(),
+                   .b_step = tb ? b.outerStride() : 1,
+                   .b_col = tb ? 1 : b.outerStride()};
+  float* const cd = c.data();
+  const Index ldc = c.outerStride();
+  switch (ep.kind) {
+    case Kind::kAccumulate: blocked<Kind::kAccumulate>(ep, o, rows, cols, k_, cd, ldc, workspace); break;
+    case Kind::kAssign: blocked<Kind::kAssign>(ep, o, rows, cols, k_, cd, ldc, workspace); break;
+    case Kind::kBiasActivation: blocked<Kind::kBiasActivation>(ep, o, rows, cols, k_, cd, ldc, workspace); break;
+    case Kind::kActivationGrad: blocked<Kind::kActivationGrad>(ep, o, rows, cols, k_, cd, ldc, workspace); break;
+  }
+}
+
+void Gemm::run_eigen(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
+                     const Epilogue& ep, float* workspace) const {
+  switch (ep.kind) {
+    case Kind::kAccumulate: break;
+    case Kind::kAssign:
+    case Kind::kActivationGrad: c.setZero(); break;
+    case Kind::kBiasActivation: c.colwise() = Eigen::Map<const Vector>(ep.aux, m_); break;
+  }
+  if (m_ > 0 && n_ > 0 && k_ > 0) {
+    if (!packed_) {
+      switch (op_) {
+        case Op::kNN: c.noalias() += a * b; break;
+        case Op::kNT: c.noalias() += a * b.transpose(); break;
+        case Op::kTN: c.noalias() += a.transpose() * b; break;
+      }
+    } else {
+      BorrowedBlocking blocking(mc_, nc_, kc_, workspace, workspace + padded(lhs_block_));
+      // A transposed column-major operand is the same memory read as row-major with the same stride.
+      switch (op_) {
+        case Op::kNN:
+          packed_product<Eigen::ColMajor, Eigen::ColMajor>(m_, n_, k_, a.data(), a.outerStride(), b.data(),
+                                                           b.outerStride(), c.data(), c.outerStride(), blocking);
+          break;
+        case Op::kNT:
+          packed_product<Eigen::ColMajor, Eigen::RowMajor>(m_, n_, k_, a.data(), a.outerStride(), b.data(),
+                                                           b.outerStride(), c.data(), c.outerStride(), blocking);
+          break;
+        case Op::kTN:
+          packed_product<Eigen::RowMajor, Eigen::ColMajor>(m_, n_, k_, a.data(), a.outerStride(), b.data(),
+                                                           b.outerStride(), c.data(), c.outerStride(), blocking);
+          break;
+      }
+    }
+  }
+  if (ep.kind == Kind::kBiasActivation) apply_activation(ep.activation, c, c);
+  if (ep.kind == Kind::kActivationGrad) {
+    const Eigen::Map<const Matrix, 0, Eigen::OuterStride<>> post(ep.aux, m_, n_, Eigen::OuterStride<>(ep.aux_stride));
+    activation_backward(ep.activation, post, c, c);
   }
 }
 

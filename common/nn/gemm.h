@@ -1,43 +1,86 @@
 #pragma once
-// Matrix products for the MLP's hot loop that never touch the heap once planned. Eigen's own GEMM mallocs its
-// packing buffers on every call once they pass EIGEN_STACK_ALLOCATION_LIMIT (128 KiB, reached by any 256-wide
-// layer), so Gemm drives Eigen 3.4's blocked kernel directly, with the blocking sizes computed once per shape and
-// the packing buffers owned by the caller.
+// Matrix products for the MLP's hot loop, C (m × n) ← op(A) · op(B) with a fused element-wise tail, float32 and
+// column-major, that never touch the heap once planned.
+//
+// Products with at least kBlockedMinRows rows run on our own register-tiled kernel, written with Eigen's packet
+// primitives (AVX-512 here; AVX, SSE or NEON where that is what the build targets). It computes every element of
+// C as one chain of multiply-adds in k order, the same in every tile, and splits work between threads by columns,
+// or by whole packets of rows: so the bits of a result never depend on how many threads shared it. Smaller
+// products go to Eigen's kernels, driven with caller-owned packing buffers (Eigen's own GEMM mallocs them on every
+// call past EIGEN_STACK_ALLOCATION_LIMIT), on one thread.
 
 #include <Eigen/Core>
 
+#include "common/nn/activation.h"
 #include "common/nn/types.h"
 
 namespace es::nn {
 
-// C (m × n) += op(A) · op(B), with every matrix float32 and column-major.
+// What each element of the product becomes as it is stored: the element-wise tail of a layer, fused into the
+// product so that C is written once.
+struct Epilogue {
+  enum class Kind {
+    kAccumulate,      // C += AB
+    kAssign,          // C = AB
+    kBiasActivation,  // C = f(AB + bias): a layer's forward; bias has one entry per row of C
+    kActivationGrad,  // C = AB ⊙ f'(z), given post = f(z) shaped like C: backward into the layer below
+  };
+
+  static Epilogue accumulate() { return {}; }
+  static Epilogue assign() { return {.kind = Kind::kAssign}; }
+  static Epilogue bias_activation(Activation f, const float* bias) {
+    return {.kind = Kind::kBiasActivation, .activation = f, .aux = bias};
+  }
+  static Epilogue activation_grad(Activation f, const Eigen::Ref<const Matrix>& post) {
+    return {.kind = Kind::kActivationGrad, .activation = f, .aux = post.data(), .aux_stride = post.outerStride()};
+  }
+
+  Kind kind = Kind::kAccumulate;
+  Activation activation = Activation::kIdentity;
+  const float* aux = nullptr;   // the bias, or post
+  Eigen::Index aux_stride = 0;  // post's outer stride
+};
+
 class Gemm {
  public:
   // Which operand, if either, enters the product transposed.
   enum class Op { kNN, kNT, kTN };
+  static constexpr Eigen::Index kBlockedMinRows = 16;
 
   Gemm() = default;
   // k is the depth: the columns of op(A), the rows of op(B).
   Gemm(Op op, Eigen::Index m, Eigen::Index n, Eigen::Index k);
 
-  // Floats of scratch that accumulate() needs; the scratch must be aligned to EIGEN_MAX_ALIGN_BYTES, as the data
-  // of any Vector is.
-  Eigen::Index workspace_size() const { return packed_ ? padded(lhs_block_) + rhs_block_ : 0; }
+  // Floats of scratch that one part of run() needs; the scratch must be aligned to EIGEN_MAX_ALIGN_BYTES, as the
+  // data of any Vector is.
+  Eigen::Index workspace_size() const;
+  // Whether run() can share the rows between several parts; otherwise part 0 computes them all.
+  bool splits() const { return blocked_; }
 
-  // c += op(a) · op(b); the shapes must be those given to the constructor.
-  void accumulate(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b,
-                  Eigen::Ref<Matrix> c, float* workspace) const;
+  // c += op(a) · op(b) on the calling thread; the shapes must be those given to the constructor.
+  void accumulate(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
+                  float* workspace) const {
+    run(a, b, c, Epilogue::accumulate(), workspace);
+  }
+  // Part `part` of `parts` of the product with epilogue ep: the parts cover C once between them, so they may run
+  // concurrently, each with its own workspace. Throws std::invalid_argument on a shape mismatch.
+  void run(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
+           const Epilogue& ep, float* workspace, int part = 0, int parts = 1) const;
 
  private:
   // Keeps the rhs packing buffer on the same alignment as the start of the workspace.
   static Eigen::Index padded(Eigen::Index floats) { return (floats + 15) / 16 * 16; }
+  void run_eigen(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
+                 const Epilogue& ep, float* workspace) const;
 
   Op op_ = Op::kNN;
   Eigen::Index m_ = 0, n_ = 0, k_ = 0;
+  // Our kernel; otherwise Eigen's, packed (with the blocking below) or, where Eigen would take its matrix-vector
+  // or coefficient-wise path, which allocates nothing anyway, not.
+  bool blocked_ = false;
+  bool packed_ = false;
   Eigen::Index mc_ = 0, nc_ = 0, kc_ = 0;
   Eigen::Index lhs_block_ = 0, rhs_block_ = 0;
-  // False where Eigen would take its matrix-vector or coefficient-wise path, which allocates nothing anyway.
-  bool packed_ = false;
 };
 
 }  // namespace es::nn

@@ -7,6 +7,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include "common/nn/packet_ops.h"
+
 namespace es::nn {
 namespace {
 
@@ -68,10 +70,8 @@ Mlp::Mlp(MlpSpec spec) : spec_(std::move(spec)) {
   }
   params_ = Vector::Zero(n);
   grads_ = Vector::Zero(n);
-  pre_.resize(num_layers);
-  post_.resize(num_layers);
-  grad_pre_.resize(num_layers);
-  input_grad_.resize(num_layers);
+  out_.resize(num_layers);
+  grad_.resize(num_layers);
 }
 
 Eigen::Map<Matrix> Mlp::weight(int l) {
@@ -118,28 +118,49 @@ void Mlp::init_default(Rng& rng) {
   }
 }
 
+void Mlp::set_thread_pool(ThreadPool* pool) {
+  pool_ = pool;
+  batch_ = -1;  // the workspace is per thread: re-planned at the next forward
+}
+
 void Mlp::resize_batch(Eigen::Index batch) {
   batch_ = batch;
   Eigen::Index workspace = 0;
-  for (size_t l = 0; l < layers_.size(); ++l) {
+  const int last = num_layers() - 1;
+  for (int l = 0; l <= last; ++l) {
     Layer& layer = layers_[l];
-    const bool identity = layer.activation == Activation::kIdentity;
-    pre_[l].resize(layer.out, batch);
-    post_[l].resize(identity ? 0 : layer.out, identity ? 0 : batch);
-    grad_pre_[l].resize(identity ? 0 : layer.out, identity ? 0 : batch);
-    input_grad_[l].resize(layer.in, batch);
+    out_[l].resize(layer.out, batch);
+    const bool grad_is_callers = l == last && layer.activation == Activation::kIdentity;
+    grad_[l].resize(grad_is_callers ? 0 : layer.out, grad_is_callers ? 0 : batch);
     layer.forward_product = Gemm(Gemm::Op::kNN, layer.out, batch, layer.in);
     layer.weight_grad_product = Gemm(Gemm::Op::kNT, layer.out, layer.in, batch);
+    // Planned for every input row, which needs the most workspace; backward re-plans the first layer's.
     layer.input_grad_product = Gemm(Gemm::Op::kTN, layer.in, batch, layer.out);
     for (const Gemm* g : {&layer.forward_product, &layer.weight_grad_product, &layer.input_grad_product}) {
       workspace = std::max(workspace, g->workspace_size());
     }
   }
-  gemm_workspace_.resize(workspace);
+  input_grad_.resize(spec_.input_dim, batch);
+  input_grad_from_ = 0;
+  workspace_stride_ = 0;
+  reserve_workspace(workspace);
 }
 
-const Matrix& Mlp::layer_output(int l) const {
-  return layers_[l].activation == Activation::kIdentity ? pre_[l] : post_[l];
+void Mlp::reserve_workspace(Eigen::Index floats) {
+  // Whole cache lines per thread keep every stretch aligned and the threads off each other's lines.
+  const Eigen::Index stride = (floats + 15) / 16 * 16;
+  if (stride <= workspace_stride_) return;
+  workspace_stride_ = stride;
+  workspace_.resize(workspace_stride_ * (pool_ != nullptr ? pool_->size() : 1));
+}
+
+template <typename Task>
+void Mlp::parallel(bool split, Task&& task) {
+  if (split && pool_ != nullptr) {
+    pool_->run(task);
+  } else {
+    task(0, 1);
+  }
 }
 
 const Matrix& Mlp::forward(const Eigen::Ref<const Matrix>& x) {
@@ -153,49 +174,78 @@ const Matrix& Mlp::forward(const Eigen::Ref<const Matrix>& x) {
   if (x.cols() != batch_) resize_batch(x.cols());
   for (int l = 0; l < num_layers(); ++l) {
     const Layer& layer = layers_[l];
-    Matrix& z = pre_[l];
-    // Seeding z with the bias lets the product accumulate onto it, which saves a separate zeroing pass.
-    z.colwise() = bias(l);
-    layer.forward_product.accumulate(weight(l), layer_input(l), z, gemm_workspace_.data());
-    if (layer.activation != Activation::kIdentity) apply_activation(layer.activation, z, post_[l]);
+    const Epilogue ep = Epilogue::bias_activation(layer.activation, bias(l).data());
+    const auto w = weight(l);
+    const Matrix& in = layer_input(l);
+    Matrix& out = out_[l];
+    parallel(layer.forward_product.splits(), [&](int part, int parts) {
+      layer.forward_product.run(w, in, out, ep, workspace(part), part, parts);
+    });
   }
-  return layer_output(num_layers() - 1);
+  return out_.back();
 }
 
-const Matrix& Mlp::backward(const Eigen::Ref<const Matrix>& grad_output, bool want_param_grads) {
+Eigen::Block<const Matrix> Mlp::backward(const Eigen::Ref<const Matrix>& grad_output, bool want_param_grads,
+                                        int first_input_row) {
   if (batch_ < 0) throw std::logic_error("Mlp::backward called before any forward");
   if (grad_output.rows() != spec_.output_dim || grad_output.cols() != batch_) {
     throw std::invalid_argument("Mlp::backward: expected grad_output " + shape(spec_.output_dim, batch_) +
                                 " (the last forward's output), got " + shape(grad_output.rows(), grad_output.cols()));
   }
+  if (first_input_row < 0 || first_input_row > spec_.input_dim) {
+    throw std::invalid_argument("Mlp::backward: first input row " + std::to_string(first_input_row) +
+                                " outside [0, " + std::to_string(spec_.input_dim) + "]");
+  }
+  if (first_input_row < spec_.input_dim && first_input_row != input_grad_from_) {
+    Layer& first = layers_[0];
+    first.input_grad_product = Gemm(Gemm::Op::kTN, first.in - first_input_row, batch_, first.out);
+    input_grad_from_ = first_input_row;
+    // Fewer rows can take a kernel that packs more; this allocates only the first time they do.
+    reserve_workspace(first.input_grad_product.workspace_size());
+  }
   const int last = num_layers() - 1;
-  backward_layer(last, grad_output, want_param_grads);
-  for (int l = last - 1; l >= 0; --l) backward_layer(l, input_grad_[l + 1], want_param_grads);
-  return input_grad_[0];
-}
-
-void Mlp::backward_layer(int l, const Eigen::Ref<const Matrix>& grad_post, bool want_param_grads) {
-  const Activation activation = layers_[l].activation;
-  if (activation == Activation::kIdentity) {
-    backward_linear(l, grad_post, want_param_grads);
-    return;
+  if (layers_[last].activation == Activation::kIdentity) {
+    backward_layer(last, grad_output, want_param_grads, first_input_row);
+  } else {
+    activation_backward(layers_[last].activation, out_[last], grad_output, grad_[last]);
+    backward_layer(last, grad_[last], want_param_grads, first_input_row);
   }
-  activation_backward(activation, pre_[l], post_[l], grad_post, grad_pre_[l]);
-  backward_linear(l, grad_pre_[l], want_param_grads);
+  for (int l = last - 1; l >= 0; --l) backward_layer(l, grad_[l], want_param_grads, first_input_row);
+  return std::as_const(input_grad_).bottomRows(spec_.input_dim - first_input_row);
 }
 
-void Mlp::backward_linear(int l, const Eigen::Ref<const Matrix>& grad_pre, bool want_param_grads) {
+void Mlp::backward_params(const Eigen::Ref<const Matrix>& grad_output) {
+  backward(grad_output, /*want_param_grads=*/true, spec_.input_dim);
+}
+
+void Mlp::backward_layer(int l, const Eigen::Ref<const Matrix>& g, bool want_param_grads, int first_input_row) {
   const Layer& layer = layers_[l];
-  float* workspace = gemm_workspace_.data();
-  if (want_param_grads) {
-    Eigen::Map<Matrix> dw = weight_grad(l);
-    dw.setZero();
-    layer.weight_grad_product.accumulate(grad_pre, layer_input(l), dw, workspace);
-    bias_grad(l).noalias() = grad_pre.rowwise().sum();
-  }
-  Matrix& dx = input_grad_[l];
-  dx.setZero();
-  layer.input_grad_product.accumulate(weight(l), grad_pre, dx, workspace);
+  const bool input_grad = l > 0 || first_input_row < layer.in;
+  // Into the layer below, dL/d(its W x + b) straight away; below the first layer, dL/d(input).
+  const Activation below = l > 0 ? layers_[l - 1].activation : Activation::kIdentity;
+  const Epilogue ep = below == Activation::kIdentity ? Epilogue::assign() : Epilogue::activation_grad(below, out_[l - 1]);
+  const auto w = weight(l);
+  const auto w_in = w.rightCols(layer.in - (l > 0 ? 0 : first_input_row));
+  const Eigen::Ref<Matrix> dx =
+      l > 0 ? Eigen::Ref<Matrix>(grad_[l - 1]) : Eigen::Ref<Matrix>(input_grad_.bottomRows(layer.in - first_input_row));
+  auto dw = weight_grad(l);
+  auto db = bias_grad(l);
+  const Matrix& x = layer_input(l);
+  const bool shared = (want_param_grads && layer.weight_grad_product.splits()) ||
+                      (input_grad && layer.input_grad_product.splits());
+  parallel(shared, [&](int part, int parts) {
+    if (want_param_grads) {
+      layer.weight_grad_product.run(g, x, dw, Epilogue::assign(), workspace(part), part, parts);
+      // Row sums in column order, the same for every row however the rows are shared.
+      const Range rows = split(layer.out, detail::kPacketSize, part, parts);
+      if (rows.size() > 0 && g.cols() > 0) {
+        auto sum = db.segment(rows.begin, rows.size());
+        sum = g.col(0).segment(rows.begin, rows.size());
+        for (Eigen::Index j = 1; j < g.cols(); ++j) sum += g.col(j).segment(rows.begin, rows.size());
+      }
+    }
+    if (input_grad) layer.input_grad_product.run(w_in, g, dx, ep, workspace(part), part, parts);
+  });
 }
 
 }  // namespace es::nn

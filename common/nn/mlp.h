@@ -8,6 +8,7 @@
 
 #include "common/nn/activation.h"
 #include "common/nn/gemm.h"
+#include "common/nn/thread_pool.h"
 #include "common/rng.h"
 
 namespace es::nn {
@@ -57,15 +58,26 @@ class Mlp {
   // PyTorch nn.Linear default: W and b ~ U(-1/sqrt(fan_in), 1/sqrt(fan_in)), drawn in params() order.
   void init_default(Rng& rng);
 
-  // Forward pass over a batch (input_dim × B). Keeps pre/post activations for backward. Returns output
+  // Runs the products of every forward and backward on this pool's threads (nullptr: on the caller's), splitting
+  // each layer's rows between them: the results are the same bits for any number of threads. The pool must outlive
+  // this MLP's use of it; copies share it.
+  void set_thread_pool(ThreadPool* pool);
+
+  // Forward pass over a batch (input_dim × B). Keeps each layer's output for backward. Returns output
   // (output_dim × B), a reference valid until the next forward. Buffers are resized only when B changes, so a
   // constant batch size allocates nothing.
   const Matrix& forward(const Eigen::Ref<const Matrix>& x);
+  // The last forward's output.
+  const Matrix& output() const { return out_.back(); }
 
   // Backward from dL/d(output) (output_dim × B) of the LAST forward. If want_param_grads, OVERWRITES grads() with
-  // dL/dθ (not accumulate); otherwise grads() is left untouched. Always returns dL/d(input) (input_dim × B), a
-  // reference valid until the next backward or a forward at another batch size.
-  const Matrix& backward(const Eigen::Ref<const Matrix>& grad_output, bool want_param_grads = true);
+  // dL/dθ (not accumulate); otherwise grads() is left untouched. Returns dL/d(input) for the input rows
+  // [first_input_row, input_dim) ((input_dim − first_input_row) × B: a critic's action rows, say), a view valid
+  // until the next backward or a forward at another batch size.
+  Eigen::Block<const Matrix> backward(const Eigen::Ref<const Matrix>& grad_output, bool want_param_grads = true,
+                                      int first_input_row = 0);
+  // dL/dθ into grads() only, skipping the first layer's input product: a training step whose input is data.
+  void backward_params(const Eigen::Ref<const Matrix>& grad_output);
 
  private:
   struct Layer {
@@ -74,31 +86,37 @@ class Mlp {
     Eigen::Index weight_offset = 0;
     Eigen::Index bias_offset = 0;
     Activation activation = Activation::kIdentity;
-    // Planned for the current batch size: y = W x, dW = dz xᵀ, dx = Wᵀ dz.
+    // Planned for the current batch size: y = f(W x + b), dW = dz xᵀ, dx = Wᵀ dz (the first layer's for the input
+    // rows last asked for).
     Gemm forward_product, weight_grad_product, input_grad_product;
   };
 
   void resize_batch(Eigen::Index batch);
-  // An identity layer's output is its pre-activation; no separate copy is kept.
-  const Matrix& layer_output(int l) const;
-  const Matrix& layer_input(int l) const { return l == 0 ? input_ : layer_output(l - 1); }
-  // Backpropagates through layer l given dL/d(layer output), leaving dL/d(layer input) in input_grad_[l].
-  void backward_layer(int l, const Eigen::Ref<const Matrix>& grad_post, bool want_param_grads);
-  void backward_linear(int l, const Eigen::Ref<const Matrix>& grad_pre, bool want_param_grads);
+  const Matrix& layer_input(int l) const { return l == 0 ? input_ : out_[l - 1]; }
+  // dL/dθ of layer l (if want_param_grads) and dL/d(its input) (if wanted), from g = dL/d(W x + b).
+  void backward_layer(int l, const Eigen::Ref<const Matrix>& g, bool want_param_grads, int first_input_row);
+  // Calls task(part, parts) on the pool's threads if `split`, else task(0, 1) here.
+  template <typename Task>
+  void parallel(bool split, Task&& task);
+  // Grows every thread's stretch of the workspace to at least `floats`.
+  void reserve_workspace(Eigen::Index floats);
+  float* workspace(int part) { return workspace_.data() + part * workspace_stride_; }
 
   MlpSpec spec_;
   std::vector<Layer> layers_;
   Vector params_;
   Vector grads_;
+  ThreadPool* pool_ = nullptr;
 
-  // Per-batch buffers; batch_ < 0 until the first forward.
+  // Per-batch buffers; batch_ < 0 until the first forward (and after a new pool).
   Eigen::Index batch_ = -1;
   Matrix input_;
-  std::vector<Matrix> pre_;         // W x + b, out × B
-  std::vector<Matrix> post_;        // f(pre), left empty for identity layers
-  std::vector<Matrix> grad_pre_;    // dL/d(pre), left empty for identity layers (dL/d(post) is used directly)
-  std::vector<Matrix> input_grad_;  // dL/d(layer input), in × B
-  Vector gemm_workspace_;           // packing buffers shared by every product, sized for the largest
+  std::vector<Matrix> out_;   // f(W x + b), out × B (for an identity layer, W x + b itself)
+  std::vector<Matrix> grad_;  // dL/d(W x + b), out × B; empty for an identity last layer, whose is grad_output
+  Matrix input_grad_;         // dL/d(input), of which the rows from input_grad_from_ on are up to date
+  int input_grad_from_ = 0;   // the first input row input_grad_product is planned for
+  Vector workspace_;          // packing buffers, one stretch per thread, each sized for the largest product
+  Eigen::Index workspace_stride_ = 0;
 };
 
 }  // namespace es::nn

@@ -7,7 +7,9 @@ es_add_test(nn_test
     mlp_test.cc
     no_alloc_test.cc
     serialize_test.cc
-  LIBS es_nn)
+    thread_pool_test.cc
+  # es_learner for the agents' updates in no_alloc_test.
+  LIBS es_nn es_learner)
 # As in common/nn: GCC 12 warns falsely inside its own AVX-512 headers when Eigen kernels are inlined (PR 105593).
 target_compile_options(nn_test PRIVATE
     $<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-maybe-uninitialized>)

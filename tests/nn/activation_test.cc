@@ -66,7 +66,7 @@ TEST(Activation, BackwardMatchesCentralDifferences) {
     const Matrix grad_post = random_matrix(rng, 9, 11);
     Matrix post(9, 11), grad_pre(9, 11);
     apply_activation(a, pre, post);
-    activation_backward(a, pre, post, grad_post, grad_pre);
+    activation_backward(a, post, grad_post, grad_pre);
 
     const float eps = 1e-3f;
     Matrix up = pre.array() + eps, down = pre.array() - eps;
@@ -88,7 +88,7 @@ TEST(Activation, ReluGradientIsZeroAtAndBelowZero) {
   pre << -2.0f, 0.0f, 2.0f;
   Matrix post(1, 3), grad(1, 3);
   apply_activation(Activation::kRelu, pre, post);
-  activation_backward(Activation::kRelu, pre, post, Matrix::Constant(1, 3, 5.0f), grad);
+  activation_backward(Activation::kRelu, post, Matrix::Constant(1, 3, 5.0f), grad);
   EXPECT_EQ(grad(0, 0), 0.0f);
   EXPECT_EQ(grad(0, 1), 0.0f);
   EXPECT_EQ(grad(0, 2), 5.0f);
@@ -106,10 +106,32 @@ TEST(Activation, InPlaceGivesSameResult) {
 
     const Matrix grad_post = random_matrix(rng, 5, 6);
     Matrix grad_pre(5, 6);
-    activation_backward(a, pre, post, grad_post, grad_pre);
+    activation_backward(a, post, grad_post, grad_pre);
     Matrix grad_in_place = grad_post;
-    activation_backward(a, pre, post, grad_in_place, grad_in_place);
+    activation_backward(a, post, grad_in_place, grad_in_place);
     EXPECT_EQ(grad_in_place, grad_pre) << to_string(a);
+  }
+}
+
+// Every element goes through the same packet instructions wherever it sits, so splitting a matrix into blocks
+// (as the threads of a layer do) never changes a bit.
+TEST(Activation, ResultsDoNotDependOnHowTheMatrixIsSplit) {
+  Rng rng(6);
+  const Matrix pre = random_matrix(rng, 37, 3, -3.0, 3.0);
+  const Matrix grad_post = random_matrix(rng, 37, 3);
+  for (Activation a : kAll) {
+    Matrix post(37, 3), grad_pre(37, 3);
+    apply_activation(a, pre, post);
+    activation_backward(a, post, grad_post, grad_pre);
+    Matrix post_parts(37, 3), grad_parts(37, 3);
+    const Eigen::Index cuts[] = {0, 5, 21, 37};
+    for (int i = 0; i < 3; ++i) {
+      const Eigen::Index r = cuts[i], n = cuts[i + 1] - cuts[i];
+      apply_activation(a, pre.middleRows(r, n), post_parts.middleRows(r, n));
+      activation_backward(a, post.middleRows(r, n), grad_post.middleRows(r, n), grad_parts.middleRows(r, n));
+    }
+    EXPECT_EQ(post_parts, post) << to_string(a);
+    EXPECT_EQ(grad_parts, grad_pre) << to_string(a);
   }
 }
 
@@ -126,7 +148,7 @@ TEST(Activation, ShapeMismatchThrows) {
   Matrix pre(3, 4), out(4, 3);
   EXPECT_THROW(apply_activation(Activation::kRelu, pre, out), std::invalid_argument);
   Matrix post(3, 4), grad_post(3, 4), grad_pre(3, 5);
-  EXPECT_THROW(activation_backward(Activation::kRelu, pre, post, grad_post, grad_pre), std::invalid_argument);
+  EXPECT_THROW(activation_backward(Activation::kRelu, post, grad_post, grad_pre), std::invalid_argument);
 }
 
 TEST(Activation, NamesRoundTrip) {

@@ -1,6 +1,7 @@
 #include "common/nn/gemm.h"
 
 #include <stdexcept>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -54,6 +55,71 @@ void check_op(Gemm::Op op) {
 TEST(Gemm, AccumulatesAtimesB) { check_op(Gemm::Op::kNN); }
 TEST(Gemm, AccumulatesAtimesBTransposed) { check_op(Gemm::Op::kNT); }
 TEST(Gemm, AccumulatesATransposedTimesB) { check_op(Gemm::Op::kTN); }
+
+// The operands of one product, with the reference result of op(A)·op(B) in double.
+struct Product {
+  Matrix a, b;
+  Eigen::MatrixXd ab;
+};
+
+Product random_product(Rng& rng, Gemm::Op op, const Shape& s) {
+  const bool ta = op == Gemm::Op::kTN, tb = op == Gemm::Op::kNT;
+  Product p{random_matrix(rng, ta ? s.k : s.m, ta ? s.m : s.k), random_matrix(rng, tb ? s.n : s.k, tb ? s.k : s.n), {}};
+  const Eigen::MatrixXd ad = p.a.cast<double>(), bd = p.b.cast<double>();
+  p.ab = (ta ? Eigen::MatrixXd(ad.transpose()) : ad) * (tb ? Eigen::MatrixXd(bd.transpose()) : bd);
+  return p;
+}
+
+double tolerance(const Shape& s) { return 1e-5 * (1.0 + std::sqrt(static_cast<double>(s.k))); }
+
+TEST(Gemm, EpiloguesFuseTheLayerTails) {
+  Rng rng(20);
+  for (Gemm::Op op : {Gemm::Op::kNN, Gemm::Op::kNT, Gemm::Op::kTN}) {
+    for (const Shape& s : kShapes) {
+      const Product p = random_product(rng, op, s);
+      const Gemm gemm(op, s.m, s.n, s.k);
+      Vector workspace(gemm.workspace_size());
+      const Vector bias = random_matrix(rng, s.m, 1);
+      Matrix c = random_matrix(rng, s.m, s.n);
+      gemm.run(p.a, p.b, c, Epilogue::assign(), workspace.data());
+      EXPECT_LT((c.cast<double>() - p.ab).cwiseAbs().maxCoeff(), tolerance(s)) << "assign m=" << s.m;
+
+      gemm.run(p.a, p.b, c, Epilogue::bias_activation(Activation::kRelu, bias.data()), workspace.data());
+      const Eigen::MatrixXd relu = (p.ab.colwise() + bias.cast<double>()).cwiseMax(0.0);
+      EXPECT_LT((c.cast<double>() - relu).cwiseAbs().maxCoeff(), tolerance(s)) << "bias+relu m=" << s.m;
+
+      const Matrix post = random_matrix(rng, s.m, s.n, -0.9, 0.9);
+      gemm.run(p.a, p.b, c, Epilogue::activation_grad(Activation::kTanh, post), workspace.data());
+      const Eigen::MatrixXd grad = p.ab.array() * (1.0 - post.cast<double>().array().square());
+      EXPECT_LT((c.cast<double>() - grad).cwiseAbs().maxCoeff(), tolerance(s)) << "tanh grad m=" << s.m;
+    }
+  }
+}
+
+// However the parts are shared out, every element of C comes out with the same bits: the property that makes
+// training with any number of threads identical.
+TEST(Gemm, PartsCoverTheProductAndGiveTheSameBits) {
+  Rng rng(21);
+  const Shape shapes[] = {{256, 256, 256}, {256, 256, 14}, {256, 14, 256}, {17, 256, 256},
+                          {49, 5, 17},     {301, 257, 70}, {3, 256, 256},  {256, 256, 1}};
+  for (Gemm::Op op : {Gemm::Op::kNN, Gemm::Op::kNT, Gemm::Op::kTN}) {
+    for (const Shape& s : shapes) {
+      const Product p = random_product(rng, op, s);
+      const Gemm gemm(op, s.m, s.n, s.k);
+      const Matrix post = random_matrix(rng, s.m, s.n, -0.9, 0.9);
+      const Epilogue ep = Epilogue::activation_grad(Activation::kTanh, post);
+      Vector workspace(gemm.workspace_size());
+      Matrix whole(s.m, s.n);
+      gemm.run(p.a, p.b, whole, ep, workspace.data());
+      for (int parts : {2, 3, 8}) {
+        Matrix shared = Matrix::Constant(s.m, s.n, std::nanf(""));
+        for (int part = 0; part < parts; ++part) gemm.run(p.a, p.b, shared, ep, workspace.data(), part, parts);
+        EXPECT_TRUE((shared.array() == whole.array()).all())
+            << "op " << static_cast<int>(op) << " m=" << s.m << " n=" << s.n << " k=" << s.k << " parts " << parts;
+      }
+    }
+  }
+}
 
 TEST(Gemm, SmallProductsNeedNoWorkspace) {
   EXPECT_EQ(Gemm(Gemm::Op::kNN, 1, 256, 256).workspace_size(), 0);

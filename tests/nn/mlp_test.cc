@@ -255,6 +255,53 @@ TEST(Mlp, InputGradientWithoutParamGradsLeavesGradsUntouched) {
   EXPECT_TRUE((mlp.grads().array() == -7.0f).all());
 }
 
+TEST(Mlp, BackwardReturnsTheInputRowsAskedFor) {
+  Mlp mlp(MlpSpec{20, {32, 32}, 1, Activation::kRelu});
+  Rng rng(35);
+  mlp.init_default(rng);
+  const Matrix x = random_matrix(rng, 20, 40);
+  const Matrix r = random_matrix(rng, 1, 40);
+  mlp.forward(x);
+  const Matrix full = mlp.backward(r);
+  const Vector grads = mlp.grads();
+  for (int first : {17, 3, 20, 0}) {
+    mlp.forward(x);
+    const Matrix rows = mlp.backward(r, true, first);
+    ASSERT_EQ(rows.rows(), 20 - first);
+    // Fewer rows may take another kernel, so equal up to rounding.
+    if (first < 20) EXPECT_LT((rows - full.bottomRows(20 - first)).cwiseAbs().maxCoeff(), 1e-6f) << first;
+    EXPECT_EQ(Vector(mlp.grads()), grads);
+  }
+  mlp.grads().setZero();
+  mlp.forward(x);
+  mlp.backward_params(r);
+  EXPECT_EQ(Vector(mlp.grads()), grads);
+  EXPECT_THROW(mlp.backward(r, true, 21), std::invalid_argument);
+  EXPECT_THROW(mlp.backward(r, true, -1), std::invalid_argument);
+}
+
+// Threads share each layer's products by columns or whole packets of rows, so the bits cannot depend on how many
+// there are — widths off every packet and tile multiple included.
+TEST(Mlp, ThreadsGiveBitIdenticalResults) {
+  const MlpSpec spec{23, {70, 37}, 3, Activation::kElu, Activation::kTanh};
+  Rng rng(36);
+  Mlp reference(spec);
+  reference.init_default(rng);
+  const Matrix x = random_matrix(rng, 23, 101);
+  const Matrix r = random_matrix(rng, 3, 101);
+  const Matrix y = reference.forward(x);
+  const Matrix dx = reference.backward(r, true, 5);
+  const Vector grads = reference.grads();
+  for (int threads : {2, 3}) {
+    ThreadPool pool(threads);
+    Mlp mlp = reference;
+    mlp.set_thread_pool(&pool);
+    EXPECT_EQ(mlp.forward(x), y) << threads << " threads";
+    EXPECT_EQ(mlp.backward(r, true, 5), dx) << threads << " threads";
+    EXPECT_EQ(Vector(mlp.grads()), grads) << threads << " threads";
+  }
+}
+
 TEST(Mlp, BatchSizeChangesAreHandled) {
   Mlp mlp(MlpSpec{3, {32}, 2, Activation::kTanh});
   Rng rng(33);

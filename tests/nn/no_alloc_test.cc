@@ -1,4 +1,5 @@
-// Checks that the training hot loop allocates nothing once warmed up. Counting operator new would miss Eigen,
+// Checks that the training hot loop — one network's step, and whole TD3, SAC and REDQ updates — allocates nothing
+// once warmed up. Counting operator new would miss Eigen,
 // which allocates through std::malloc, so this test binary interposes the C allocator itself (glibc forwards to
 // its __libc_* entry points) and counts calls made while a counter is armed.
 
@@ -14,6 +15,8 @@
 #include "common/nn/adam.h"
 #include "common/nn/loss.h"
 #include "common/nn/mlp.h"
+#include "learner/sac.h"
+#include "learner/td3.h"
 #include "tests/nn/test_util.h"
 
 namespace {
@@ -109,8 +112,10 @@ TEST_F(NoAlloc, CounterSeesEigenAndNewAllocations) {
 }
 
 // One critic-style training step: forward, MSE, backward with parameter gradients, Adam, Polyak.
-void check_training_step(const MlpSpec& spec, int batch) {
+void check_training_step(const MlpSpec& spec, int batch, ThreadPool* pool = nullptr) {
   Mlp online(spec), target(spec);
+  online.set_thread_pool(pool);
+  target.set_thread_pool(pool);
   Rng rng(1);
   online.init_default(rng);
   target = online;
@@ -123,6 +128,7 @@ void check_training_step(const MlpSpec& spec, int batch) {
     mse_loss(online.forward(x), y, grad);
     online.backward(grad, true);
     online.backward(grad, false);
+    online.backward_params(grad);
     adam.step(online.params(), online.grads());
     polyak_update(target.params(), online.params(), 0.005f);
   };
@@ -138,6 +144,10 @@ TEST_F(NoAlloc, ActorStepAtBatch256) {
   check_training_step(MlpSpec{17, {256, 256}, 6, Activation::kRelu, Activation::kTanh}, 256);
 }
 TEST_F(NoAlloc, WideEluStepAtBatch512) { check_training_step(MlpSpec{64, {400, 300}, 8, Activation::kElu}, 512); }
+TEST_F(NoAlloc, CriticStepOnTwoThreads) {
+  ThreadPool pool(2);
+  check_training_step(MlpSpec{23, {256, 256}, 1}, 256, &pool);
+}
 TEST_F(NoAlloc, InferenceAtBatch1) { check_training_step(MlpSpec{17, {256, 256}, 6}, 1); }
 
 TEST_F(NoAlloc, ChangingBatchSizeReallocatesOnlyOnce) {
@@ -156,6 +166,57 @@ TEST_F(NoAlloc, ChangingBatchSizeReallocatesOnlyOnce) {
   mlp.forward(b);
   mlp.backward(grad);
   EXPECT_EQ(counter.count(), 0);
+}
+
+// Whole agent updates at a fixed batch size, on one and on two threads: the learner's hot loop end to end.
+TransitionBatch random_batch(Rng& rng, int obs_dim, int act_dim, int batch) {
+  TransitionBatch b;
+  b.resize(obs_dim, act_dim, batch);
+  for (Matrix* m : {&b.obs, &b.next_obs, &b.action, &b.reward}) *m = random_matrix(rng, m->rows(), m->cols());
+  b.terminated.setZero();
+  b.truncated.setZero();
+  return b;
+}
+
+void check_updates(Agent& agent, int obs_dim, int act_dim, const char* what) {
+  Rng rng(3);
+  const TransitionBatch batch = random_batch(rng, obs_dim, act_dim, 256);
+  // Warm-up: sizes every buffer, on updates with and without the (delayed) actor step.
+  for (int i = 0; i < 4; ++i) agent.update(batch);
+  AllocationCounter counter;
+  for (int i = 0; i < 6; ++i) agent.update(batch);
+  EXPECT_EQ(counter.count(), 0) << what;
+}
+
+ActionBox unit_box(int dim) {
+  const std::vector<double> lo(dim, -1.0), hi(dim, 1.0);
+  return ActionBox(lo, hi);
+}
+
+TEST_F(NoAlloc, Td3Update) {
+  for (int threads : {1, 2}) {
+    for (int critics : {2, 3}) {
+      Td3Config c;
+      c.critics = critics;
+      c.threads = threads;
+      Td3 agent(11, unit_box(3), c, 1);
+      check_updates(agent, 11, 3, ("td3, " + std::to_string(critics) + " critics, threads " + std::to_string(threads)).c_str());
+    }
+  }
+}
+
+TEST_F(NoAlloc, SacAndRedqUpdate) {
+  for (int threads : {1, 2}) {
+    for (auto [critics, subset] : {std::pair{2, 0}, std::pair{5, 2}}) {
+      SacConfig c;
+      c.critics = critics;
+      c.target_subset = subset;
+      c.policy_delay = subset > 0 ? 2 : 1;
+      c.threads = threads;
+      Sac agent(11, unit_box(3), c, 1);
+      check_updates(agent, 11, 3, ("sac, " + std::to_string(critics) + " critics, threads " + std::to_string(threads)).c_str());
+    }
+  }
 }
 
 }  // namespace
