@@ -35,6 +35,8 @@ void add_train_flags(CLI::App& app, TrainConfig& c) {
   app.add_option("--es-std", c.es_std, "per-sample (paper Eq. 3) or batch-mean (authors' code)")->capture_default_str()
       ->check(CLI::IsMember({"per-sample", "batch-mean"}));
   app.add_flag("--es-population-std", c.es_population_std, "Divide the ensemble variance by K instead of K-1");
+  app.add_option("--threads", c.td3.threads,
+                 "Learner threads sharing each update (any count trains the same bits)")->capture_default_str();
   app.add_option("--hidden", c.td3.hidden, "Hidden layer widths of actor and critics")->capture_default_str()->delimiter(',');
   app.add_option("--actor-lr", c.td3.actor_lr, "Actor Adam learning rate")->capture_default_str();
   app.add_option("--critic-lr", c.td3.critic_lr, "Critic Adam learning rate")->capture_default_str();
@@ -98,6 +100,7 @@ void finalize(TrainConfig& c) {
   require(c.td3.critics >= 2 && c.td3.critics <= 64, "--critics must be between 2 and 64");
   require(c.td3.es.alpha >= 0, "--es-alpha must be non-negative");
   require(c.td3.policy_delay > 0, "--policy-delay must be positive");
+  require(c.td3.threads >= 1, "--threads must be at least 1");
   require(c.sac.target_subset == 0 || (c.sac.target_subset >= 2 && c.sac.target_subset <= c.td3.critics),
           "--target-subset must be 0 (all) or between 2 and --critics");
   require(c.sac.initial_alpha > 0, "--initial-alpha must be positive");

@@ -33,8 +33,10 @@ struct TrainConfig {
   // fills them from the algorithm's table (see kAlgoDefaults in train_config.cc).
   ExplorationConfig exploration{.start_steps = -1};
   int updates_per_step = 0;    // gradient updates per env step (UTD)
-  // TD3's config also holds what every algorithm shares (critics, hidden, learning rates, γ, τ, ES, delay).
-  Td3Config td3{.critics = 0, .policy_delay = 0, .es = {.alpha = -1.0f}};
+  // TD3's config also holds what every algorithm shares (critics, hidden, learning rates, γ, τ, ES, delay, threads).
+  // Two learner threads by default: the update is most of a run's time, the machines this targets have two cores,
+  // and any thread count trains the same bits.
+  Td3Config td3{.critics = 0, .policy_delay = 0, .es = {.alpha = -1.0f}, .threads = 2};
   SacConfig sac{.target_subset = -1};  // its own fields only: α, target entropy, target subset
   std::string es_std = "per-sample";
   bool es_population_std = false;

@@ -35,6 +35,7 @@ expect_error "hopper.xml" --model-dir "$tmp/bad-models" --run-dir "$tmp/r7"
 expect_error "ppo" --algo ppo --run-dir "$tmp/r8"
 expect_error "no run there" --resume "$tmp/never-ran"
 expect_error "missing.toml" --config "$tmp/missing.toml" --run-dir "$tmp/r9"
+expect_error "--threads must be at least 1" --threads 0 --run-dir "$tmp/r10"
 for d in r5 r6 r7 r8; do
   if [ -e "$tmp/$d" ]; then echo "FAIL: a refused run left $tmp/$d behind"; failures=$((failures + 1)); fi
 done

@@ -75,6 +75,18 @@ TEST(Trainer, SameSeedGivesIdenticalMetricsDifferentSeedDoesNot) {
   EXPECT_TRUE(std::filesystem::exists(a / "log.txt"));
 }
 
+TEST(Trainer, OneAndTwoLearnerThreadsGiveIdenticalMetrics) {
+  const auto one = fresh_dir("threads1"), two = fresh_dir("threads2");
+  TrainConfig c1 = short_run(one, 9), c2 = short_run(two, 9);
+  c1.td3.threads = 1;
+  c2.td3.threads = 2;
+  train(c1);
+  train(c2);
+  for (const char* f : {"eval.csv", "train.csv"}) {
+    EXPECT_EQ(without_wall_columns(one / f), without_wall_columns(two / f)) << f << " depends on --threads";
+  }
+}
+
 TEST(Trainer, ResumeContinuesTheRunAndAppendsToItsFiles) {
   const auto dir = fresh_dir("resume");
   train(short_run(dir, 3));
