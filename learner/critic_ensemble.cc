@@ -62,7 +62,7 @@ float CriticEnsemble::next_value(const Eigen::Ref<const Matrix>& next_obs, const
   stage(next_obs, next_action);
   q_next_.resize(size(), next_obs.cols());
   next_value->resize(1, next_obs.cols());
-  for_each_critic([&](int k) { targets_[k].forward(state_action_); });
+  for_each_critic([&](int k) { targets_[k].forward_view(state_action_); });
   for (int k = 0; k < size(); ++k) q_next_.row(k) = targets_[k].output();
   const float disagreement = penalized_next_value(q_next_, es, *next_value);
   if (subset.empty()) return disagreement;
@@ -76,7 +76,7 @@ float CriticEnsemble::regress(const Eigen::Ref<const Matrix>& obs, const Eigen::
                               const Eigen::Ref<const Matrix>& target, float* q_mean) {
   stage(obs, action);
   for_each_critic([&](int k) {
-    const Matrix& q = critics_[k].forward(state_action_);
+    const Matrix& q = critics_[k].forward_view(state_action_);
     q_sum_[k] = q.sum();
     grad_q_[k].resize(1, obs.cols());
     loss_[k] = nn::mse_loss(q, target, grad_q_[k]);
@@ -98,7 +98,7 @@ float CriticEnsemble::mean_q_action_gradient(const Eigen::Ref<const Matrix>& obs
   stage(obs, action);
   grad_mean_.setConstant(1, obs.cols(), 1.0f / static_cast<float>(size()));
   for_each_critic([&](int k) {
-    q_sum_[k] = critics_[k].forward(state_action_).sum();
+    q_sum_[k] = critics_[k].forward_view(state_action_).sum();
     grad_action_[k] = critics_[k].backward(grad_mean_, /*want_param_grads=*/false, /*first_input_row=*/obs_dim_);
   });
   grad_action->setZero(action.rows(), action.cols());

@@ -1,6 +1,5 @@
 #include "common/nn/adam.h"
 
-#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -13,8 +12,21 @@ namespace {
 constexpr uint32_t kAdamMagic = 0x44415345;  // "ESAD" in file byte order
 constexpr uint32_t kAdamVersion = 1;
 
-// The update makes three passes (m, v, θ); running them over L1-sized chunks keeps each chunk cached between them.
-constexpr Eigen::Index kChunk = 1024;
+struct Coefficients {
+  float b1, one_minus_b1, b2, one_minus_b2, step_size, sqrt_correction2, eps;
+};
+
+// One element, or one packet of elements, of the update, in PyTorch's order of operations:
+//   m ← β1·m + (1 − β1)·g,  v ← β2·v + (1 − β2)·g²,  θ ← θ − step_size · m / (sqrt(v) / sqrt(1 − β2ᵗ) + eps).
+// T is float or a packet: Eigen's p* functions cover both, so the tail gets the same operations as the body.
+template <typename T>
+EIGEN_ALWAYS_INLINE void update(const Coefficients& c, const T& g, T& m, T& v, T& theta) {
+  using namespace Eigen::internal;
+  m = padd(pmul(pset1<T>(c.b1), m), pmul(pset1<T>(c.one_minus_b1), g));
+  v = padd(pmul(pset1<T>(c.b2), v), pmul(pset1<T>(c.one_minus_b2), pmul(g, g)));
+  theta = psub(theta, pmul(pset1<T>(c.step_size),
+                           pdiv(m, padd(pdiv(psqrt(v), pset1<T>(c.sqrt_correction2)), pset1<T>(c.eps)))));
+}
 
 }  // namespace
 
@@ -37,20 +49,32 @@ void Adam::step(Eigen::Ref<Vector> params, const Eigen::Ref<const Vector>& grads
   const double correction2 = 1.0 - std::pow(static_cast<double>(config_.beta2), t);
   const auto step_size = static_cast<float>(config_.lr / correction1);
   const auto sqrt_correction2 = static_cast<float>(std::sqrt(correction2));
-  const float b1 = config_.beta1, b2 = config_.beta2, eps = config_.eps;
-  const float one_minus_b1 = 1.0f - b1, one_minus_b2 = 1.0f - b2;
-
+  const Coefficients c{.b1 = config_.beta1,
+                       .one_minus_b1 = 1.0f - config_.beta1,
+                       .b2 = config_.beta2,
+                       .one_minus_b2 = 1.0f - config_.beta2,
+                       .step_size = step_size,
+                       .sqrt_correction2 = sqrt_correction2,
+                       .eps = config_.eps};
+  // One pass over the four arrays: the update is bound by their memory traffic.
+  using Packet = Eigen::internal::packet_traits<float>::type;
+  constexpr Eigen::Index kSize = Eigen::internal::packet_traits<float>::size;
+  float* theta = params.data();
+  const float* g = grads.data();
+  float* m = m_.data();
+  float* v = v_.data();
   const Eigen::Index n = m_.size();
-  for (Eigen::Index start = 0; start < n; start += kChunk) {
-    const Eigen::Index len = std::min(kChunk, n - start);
-    const auto g = grads.segment(start, len).array();
-    auto m = m_.segment(start, len).array();
-    auto v = v_.segment(start, len).array();
-    m = b1 * m + one_minus_b1 * g;
-    v = b2 * v + one_minus_b2 * g.square();
-    // PyTorch's order of operations: θ -= step_size · m / (sqrt(v) / sqrt(1 − β2ᵗ) + eps).
-    params.segment(start, len).array() -= step_size * (m / (v.sqrt() / sqrt_correction2 + eps));
+  Eigen::Index i = 0;
+  for (; i + kSize <= n; i += kSize) {
+    using Eigen::internal::ploadu;
+    using Eigen::internal::pstoreu;
+    Packet pm = ploadu<Packet>(m + i), pv = ploadu<Packet>(v + i), pt = ploadu<Packet>(theta + i);
+    update(c, ploadu<Packet>(g + i), pm, pv, pt);
+    pstoreu(m + i, pm);
+    pstoreu(v + i, pv);
+    pstoreu(theta + i, pt);
   }
+  for (; i < n; ++i) update(c, g[i], m[i], v[i], theta[i]);
 }
 
 void Adam::save(std::ostream& os) const {

@@ -163,15 +163,31 @@ void Mlp::parallel(bool split, Task&& task) {
   }
 }
 
-const Matrix& Mlp::forward(const Eigen::Ref<const Matrix>& x) {
+void Mlp::check_input(const Eigen::Ref<const Matrix>& x) const {
   if (x.rows() != spec_.input_dim) {
     throw std::invalid_argument("Mlp::forward: expected input with " + std::to_string(spec_.input_dim) +
                                 " rows for MLP " + to_string(spec_) + ", got " + shape(x.rows(), x.cols()));
   }
+}
+
+const Matrix& Mlp::forward(const Eigen::Ref<const Matrix>& x) {
+  check_input(x);
   // Backward needs this batch's input for dW of the first layer, and the caller's x need not outlive the call.
   // Copied before any resize, so x may even be a view of this MLP's previous output.
   input_ = x;
+  input_view_ = nullptr;
   if (x.cols() != batch_) resize_batch(x.cols());
+  return run_forward();
+}
+
+const Matrix& Mlp::forward_view(const Matrix& x) {
+  check_input(x);
+  input_view_ = &x;
+  if (x.cols() != batch_) resize_batch(x.cols());
+  return run_forward();
+}
+
+const Matrix& Mlp::run_forward() {
   for (int l = 0; l < num_layers(); ++l) {
     const Layer& layer = layers_[l];
     const Epilogue ep = Epilogue::bias_activation(layer.activation, bias(l).data());

@@ -67,6 +67,10 @@ class Mlp {
   // (output_dim × B), a reference valid until the next forward. Buffers are resized only when B changes, so a
   // constant batch size allocates nothing.
   const Matrix& forward(const Eigen::Ref<const Matrix>& x);
+  // As forward, but reads x in place instead of copying it: x must stay alive and unchanged until the last backward
+  // from this forward, which reads it for the first layer's weight gradient.
+  const Matrix& forward_view(const Matrix& x);
+  const Matrix& forward_view(Matrix&&) = delete;  // a temporary would be gone by then
   // The last forward's output.
   const Matrix& output() const { return out_.back(); }
 
@@ -92,7 +96,9 @@ class Mlp {
   };
 
   void resize_batch(Eigen::Index batch);
-  const Matrix& layer_input(int l) const { return l == 0 ? input_ : out_[l - 1]; }
+  const Matrix& layer_input(int l) const { return l > 0 ? out_[l - 1] : input_view_ != nullptr ? *input_view_ : input_; }
+  void check_input(const Eigen::Ref<const Matrix>& x) const;
+  const Matrix& run_forward();
   // dL/dθ of layer l (if want_param_grads) and dL/d(its input) (if wanted), from g = dL/d(W x + b).
   void backward_layer(int l, const Eigen::Ref<const Matrix>& g, bool want_param_grads, int first_input_row);
   // Calls task(part, parts) on the pool's threads if `split`, else task(0, 1) here.
@@ -110,7 +116,8 @@ class Mlp {
 
   // Per-batch buffers; batch_ < 0 until the first forward (and after a new pool).
   Eigen::Index batch_ = -1;
-  Matrix input_;
+  Matrix input_;                        // forward's copy of its input
+  const Matrix* input_view_ = nullptr;  // forward_view's input, read in place
   std::vector<Matrix> out_;   // f(W x + b), out × B (for an identity layer, W x + b itself)
   std::vector<Matrix> grad_;  // dL/d(W x + b), out × B; empty for an identity last layer, whose is grad_output
   Matrix input_grad_;         // dL/d(input), of which the rows from input_grad_from_ on are up to date

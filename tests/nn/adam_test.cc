@@ -69,6 +69,31 @@ TEST(Adam, MatchesReferenceTraceOverThreeSteps) {
   }
 }
 
+// The update runs on packets with a scalar tail; both must apply the same float operations. Coordinates with equal
+// inputs (period 7, so that some sit in the tail for any packet size) must therefore stay bit-identical.
+TEST(Adam, TailCoordinatesGetTheSameOperationsAsTheBody) {
+  Rng rng(9);
+  const int n = 16 * 5 + 7;
+  Adam adam(n, AdamConfig{.lr = 1e-3f});
+  auto periodic = [&] {
+    const Vector period = random_matrix(rng, 7, 1);
+    Vector x(n);
+    for (int i = 0; i < n; ++i) x[i] = period[i % 7];
+    return x;
+  };
+  Vector theta = periodic();
+  const Vector start = theta.head(7);
+  for (int t = 1; t <= 3; ++t) {
+    const Vector g = periodic();
+    adam.step(theta, g);
+    for (int i = 7; i < n; ++i) {
+      ASSERT_EQ(theta[i], theta[i % 7]) << "step " << t << ", coordinate " << i;
+      ASSERT_EQ(adam.second_moment()[i], adam.second_moment()[i % 7]) << "step " << t << ", coordinate " << i;
+    }
+  }
+  EXPECT_NE(theta.head(7), start);
+}
+
 TEST(Adam, MinimizesAQuadratic) {
   // f(p) = Σ a_i (p_i - c_i)² with curvatures spanning two orders of magnitude.
   const int n = 50;

@@ -315,6 +315,22 @@ TEST(Mlp, BatchSizeChangesAreHandled) {
   }
 }
 
+TEST(Mlp, ForwardViewTrainsLikeForward) {
+  Mlp mlp(MlpSpec{7, {24}, 2, Activation::kRelu});
+  Rng rng(37);
+  mlp.init_default(rng);
+  const Matrix x = random_matrix(rng, 7, 30);
+  const Matrix r = random_matrix(rng, 2, 30);
+  const Matrix y = mlp.forward(x);
+  mlp.backward(r);
+  const Vector grads = mlp.grads();
+  EXPECT_EQ(mlp.forward_view(x), y);
+  mlp.backward(r);
+  EXPECT_EQ(Vector(mlp.grads()), grads);
+  const Matrix wrong = Matrix::Zero(6, 30);
+  EXPECT_THROW(mlp.forward_view(wrong), std::invalid_argument);
+}
+
 TEST(Mlp, ForwardAcceptsAViewOfItsOwnOutput) {
   Mlp mlp(MlpSpec{4, {16}, 4, Activation::kTanh});
   Rng rng(34);
