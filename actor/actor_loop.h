@@ -39,6 +39,8 @@ class ActorLoop {
   // Sends any transitions gathered but not yet sent.
   void flush(TransitionSink& sink);
 
+  // True when the next step begins a new batch (nothing gathered since the last sink.add()).
+  bool between_batches() const { return pending_count_ == 0; }
   int64_t steps() const { return steps_; }
   uint64_t policy_version() const { return policy_version_; }
   const env::Env& env() const { return *env_; }

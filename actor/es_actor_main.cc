@@ -106,8 +106,12 @@ int main(int argc, char** argv) {
     const auto status_every = std::chrono::duration<double>(flags.status_every_s);
     auto next_status = std::chrono::steady_clock::now() + status_every;
     while (!stop.load(std::memory_order_relaxed) && (flags.max_steps == 0 || actor.steps() < flags.max_steps)) {
-      weights.poll();
-      if (weights.learner_updates() > 0 && actor.sync(weights)) sink.set_policy_version(actor.policy_version());
+      // New weights are taken between batches only: every batch then acts with the one version it reports, and
+      // the SUB socket is checked once per batch rather than once per env step (each check is a few syscalls).
+      if (actor.between_batches()) {
+        weights.poll();
+        if (weights.learner_updates() > 0 && actor.sync(weights)) sink.set_policy_version(actor.policy_version());
+      }
       if (const auto end = actor.step(sink)) {
         ++episodes;
         last_return = end->episode_return;

@@ -1,6 +1,5 @@
 #include "actor/replay_connection.h"
 
-
 #include "actor/zmq_calls.h"
 #include "proto/zmq_io.h"
 
@@ -73,8 +72,8 @@ ReplayConnection::Event ReplayConnection::receive(double timeout_s, bool awaitin
   }
   auto wait = seconds(timeout_s);
   if (state_ == State::kHandshake) wait = std::min(wait, next_hello_ - now);
-  if (!wait_readable(socket_, std::chrono::duration_cast<std::chrono::milliseconds>(wait))) return Event::kNothing;
-  auto received = wire::receive(socket_, /*router=*/false);
+  auto received =
+      wire::receive(socket_, /*router=*/false, std::chrono::duration_cast<std::chrono::milliseconds>(wait));
   if (!received) return Event::kNothing;
   last_activity_ = Clock::now();
   if (!received->error.empty()) {

@@ -53,8 +53,8 @@ std::string WeightSubscriber::check(const wire::PolicyWeights& w) {
 }
 
 bool WeightSubscriber::poll(double timeout_s) {
-  if (!wait_readable(socket_, std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000)))) return false;
-  auto received = wire::receive(socket_, /*router=*/false);
+  auto received =
+      wire::receive(socket_, /*router=*/false, std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000)));
   if (!received) return false;
   if (!received->error.empty()) {
     refuse(received->error);

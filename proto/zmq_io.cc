@@ -1,10 +1,29 @@
 #include "proto/zmq_io.h"
 
+#include <cerrno>
+
 namespace es::wire {
 
-std::optional<Received> receive(zmq::socket_t& socket, bool router, zmq::recv_flags flags) {
+namespace {
+
+zmq::message_t frame_of(const Envelope& envelope) {
+  zmq::message_t frame(envelope.ByteSizeLong());
+  envelope.SerializeWithCachedSizesToArray(frame.data<uint8_t>());
+  return frame;
+}
+
+}  // namespace
+
+std::optional<Received> receive(zmq::socket_t& socket, bool router, std::chrono::milliseconds timeout) {
   zmq::message_t frame;
-  if (!socket.recv(frame, flags)) return std::nullopt;
+  try {
+    if (timeout.count() > 0) socket.set(zmq::sockopt::rcvtimeo, static_cast<int>(timeout.count()));
+    if (!socket.recv(frame, timeout.count() > 0 ? zmq::recv_flags::none : zmq::recv_flags::dontwait))
+      return std::nullopt;
+  } catch (const zmq::error_t& e) {
+    if (e.num() != EINTR) throw;
+    return std::nullopt;
+  }
   Received r;
   int frames = 1;
   zmq::message_t payload;
@@ -35,14 +54,14 @@ std::optional<Received> receive(zmq::socket_t& socket, bool router, zmq::recv_fl
 }
 
 bool send(zmq::socket_t& socket, const Envelope& envelope, zmq::send_flags flags) {
-  const std::string bytes = serialize(envelope);
-  return socket.send(zmq::buffer(bytes), flags).has_value();
+  zmq::message_t frame = frame_of(envelope);
+  return socket.send(frame, flags).has_value();
 }
 
 bool send_to(zmq::socket_t& router, const std::string& routing_id, const Envelope& envelope, zmq::send_flags flags) {
-  const std::string bytes = serialize(envelope);
+  zmq::message_t frame = frame_of(envelope);
   if (!router.send(zmq::buffer(routing_id), flags | zmq::send_flags::sndmore)) return false;
-  return router.send(zmq::buffer(bytes), flags).has_value();
+  return router.send(frame, flags).has_value();
 }
 
 void configure(zmq::socket_t& socket, int send_hwm, int recv_hwm) {

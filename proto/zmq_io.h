@@ -3,6 +3,7 @@
 // peer's routing id. Receiving drains the whole multipart message whatever it holds, so a malformed message
 // from one peer is reported and dropped without desynchronizing the socket.
 
+#include <chrono>
 #include <optional>
 #include <string>
 
@@ -19,10 +20,13 @@ struct Received {
   size_t bytes = 0;
 };
 
-// Non-blocking unless flags say otherwise; nullopt when no message is waiting.
-std::optional<Received> receive(zmq::socket_t& socket, bool router, zmq::recv_flags flags = zmq::recv_flags::dontwait);
+// Waits up to timeout for a message (zero: takes one only if it is already waiting); nullopt when none came in
+// time or a signal (SIGTERM) ended the wait. Waiting inside the receive costs one wakeup on the socket's own
+// mailbox, where zmq_poll followed by a receive would check it several times over.
+std::optional<Received> receive(zmq::socket_t& socket, bool router, std::chrono::milliseconds timeout = {});
 
-// Returns false when the send would block (flags dontwait) or the peer is unroutable.
+// Returns false when the send would block (flags dontwait) or the peer is unroutable. The Envelope is serialized
+// straight into the message ZeroMQ sends.
 bool send(zmq::socket_t& socket, const Envelope& envelope, zmq::send_flags flags = zmq::send_flags::none);
 bool send_to(zmq::socket_t& router, const std::string& routing_id, const Envelope& envelope,
              zmq::send_flags flags = zmq::send_flags::none);
