@@ -11,9 +11,11 @@ namespace {
 // How long a worker keeps spinning for the next task before it blocks: longer than the gaps between one update's
 // layers, shorter than an env step, so a learner waiting for data does not hold a core.
 constexpr std::chrono::microseconds kSpinFor{50};
-// Pauses the caller spins through, waiting for the workers, before it starts yielding its core to them (which
-// only matters when the machine has fewer free cores than the pool has threads).
-constexpr int kSpinsBeforeYield = 1 << 12;
+// Pauses the caller spins through, waiting for the workers, before it starts yielding its core to them; and how
+// often a spinning worker yields. Both only matter when the machine has fewer free cores than the pool has threads
+// (two threads on one core: 13% faster than without the worker's yields, no change on two free cores).
+constexpr int kSpinsBeforeYield = 1 << 10;
+constexpr int kSpinsPerWorkerYield = 1 << 10;
 
 inline void cpu_relax() {
 #if defined(__x86_64__) || defined(__i386__)
@@ -67,6 +69,7 @@ void ThreadPool::worker(int part) {
     const auto spin_until = std::chrono::steady_clock::now() + kSpinFor;
     int64_t g = generation_.load(std::memory_order_acquire);
     for (int spins = 0; g == seen; ++spins) {
+      if (spins % kSpinsPerWorkerYield == kSpinsPerWorkerYield - 1) std::this_thread::yield();
       if ((spins & 255) == 255 && std::chrono::steady_clock::now() > spin_until) {
         std::unique_lock lock(mutex_);
         sleepers_.fetch_add(1);
