@@ -1,7 +1,10 @@
 #include "replay/replay_server.h"
 
+#include <poll.h>
+
 #include <algorithm>
 #include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <stdexcept>
 
@@ -107,18 +110,18 @@ ReplayServer::ReplayServer(ReplayServerConfig config, std::shared_ptr<spdlog::lo
           state_.limiter.max_sample_batch(),
           static_cast<int64_t>((wire::kMaxMessageBytes - kStatsReserveBytes) /
                                reply_bytes_per_transition(config_.shape.obs_dim, config_.shape.act_dim)))),
-      actors_socket_(context_, zmq::socket_type::router),
-      learners_socket_(context_, zmq::socket_type::router) {
-  for (auto* socket : {&actors_socket_, &learners_socket_}) {
+      actor_side_(context_),
+      learner_side_(context_) {
+  for (auto* socket : {&actor_side_.socket, &learner_side_.socket}) {
     wire::configure(*socket);
     // A restarted peer reconnects under the same routing id; without handover ZeroMQ would ignore it until the
     // old connection timed out.
     socket->set(zmq::sockopt::router_handover, 1);
   }
-  bind_or_throw(actors_socket_, config_.actor_bind, "--actor-bind");
-  bind_or_throw(learners_socket_, config_.learner_bind, "--learner-bind");
-  actor_endpoint_ = actors_socket_.get(zmq::sockopt::last_endpoint);
-  learner_endpoint_ = learners_socket_.get(zmq::sockopt::last_endpoint);
+  bind_or_throw(actor_side_.socket, config_.actor_bind, "--actor-bind");
+  bind_or_throw(learner_side_.socket, config_.learner_bind, "--learner-bind");
+  actor_endpoint_ = actor_side_.socket.get(zmq::sockopt::last_endpoint);
+  learner_endpoint_ = learner_side_.socket.get(zmq::sockopt::last_endpoint);
   const auto now = Clock::now();
   next_snapshot_ = now + duration(config_.snapshot_every_s);
   next_tick_ = now + kTickEvery;
@@ -132,32 +135,42 @@ ReplayServer::ReplayServer(ReplayServerConfig config, std::shared_ptr<spdlog::lo
 }
 
 void ReplayServer::run(const std::atomic<bool>& stop) {
-  zmq::pollitem_t items[] = {{actors_socket_.handle(), 0, ZMQ_POLLIN, 0},
-                             {learners_socket_.handle(), 0, ZMQ_POLLIN, 0}};
+  // The loop waits on the sockets' ZMQ_FDs itself: zmq_poll checks each socket's mailbox before and after every
+  // wait, several syscalls per socket per wakeup. A ZMQ_FD signals only new activity (edge-triggered), so a socket
+  // is waited on only once a read found it empty, with no send on it since (a send may take in its activity).
+  pollfd fds[] = {{.fd = actor_side_.socket.get(zmq::sockopt::fd), .events = POLLIN, .revents = 0},
+                  {.fd = learner_side_.socket.get(zmq::sockopt::fd), .events = POLLIN, .revents = 0}};
   while (!stop.load()) {
     // Above the held-bytes bound the actor socket is left unread: libzmq's queue and then TCP push back.
-    items[0].events = held_bytes_ < config_.max_held_bytes ? ZMQ_POLLIN : 0;
-    items[0].revents = items[1].revents = 0;
-    try {
-      zmq::poll(items, 2, kPollInterval);
-    } catch (const zmq::error_t& e) {
-      if (e.num() != EINTR) throw;  // a signal (SIGTERM) interrupts the poll; stop is checked next
-    }
+    const bool actors_open = held_bytes_ < config_.max_held_bytes;
     const auto now = Clock::now();
-    for (int n = 0; (items[0].revents & ZMQ_POLLIN) && n < kBurst; ++n) {
-      auto msg = wire::receive(actors_socket_, /*router=*/true);
-      if (!msg) break;
-      on_actor_message(*msg, now);
-    }
-    for (int n = 0; (items[1].revents & ZMQ_POLLIN) && n < kBurst; ++n) {
-      auto msg = wire::receive(learners_socket_, /*router=*/true);
-      if (!msg) break;
-      on_learner_message(*msg, now);
-    }
+    if (actors_open && actor_side_.unread) actor_side_.unread = read_burst(actor_side_, now);
+    if (learner_side_.unread) learner_side_.unread = read_burst(learner_side_, now);
     make_progress(now);
     periodic(now);
     publish_stats(now);
+    if ((actors_open && actor_side_.unread) || learner_side_.unread) continue;
+    fds[0].events = actors_open ? POLLIN : 0;
+    if (::poll(fds, 2, static_cast<int>(kPollInterval.count())) < 0) {
+      if (errno != EINTR) throw std::runtime_error(std::string("poll: ") + std::strerror(errno));
+      continue;  // a signal (SIGTERM): stop is checked next
+    }
+    actor_side_.unread = actor_side_.unread || fds[0].revents != 0;
+    learner_side_.unread = fds[1].revents != 0;
   }
+}
+
+bool ReplayServer::read_burst(Side& side, Clock::time_point now) {
+  for (int n = 0; n < kBurst; ++n) {
+    auto msg = wire::receive(side.socket, /*router=*/true);
+    if (!msg) return false;
+    if (&side == &actor_side_) on_actor_message(*msg, now);
+    else on_learner_message(*msg, now);
+    // What the message allows is answered before the next read, so the read that finds the socket empty comes
+    // after the answers and the loop can wait on the socket at once.
+    make_progress(now);
+  }
+  return true;
 }
 
 void ReplayServer::on_actor_message(wire::Received& msg, Clock::time_point now) {
@@ -181,12 +194,12 @@ void ReplayServer::on_actor_message(wire::Received& msg, Clock::time_point now) 
     if (!reason.empty()) refuse(Refusal::kIncompatible, "actor", rid, reason);
     else log_->log(again ? spdlog::level::debug : spdlog::level::info, "actor '{}' (incarnation {:x}) connected",
                    printable(hello.peer_id()), hello.incarnation());
-    reply_hello(actors_socket_, rid, reason);
+    reply_hello(actor_side_, rid, reason);
     return;
   }
   if (!known) {
     refuse(Refusal::kNoHello, "actor", rid, "a message before an accepted Hello");
-    reply_hello(actors_socket_, rid, "send Hello first");
+    reply_hello(actor_side_, rid, "send Hello first");
     return;
   }
   if (envelope.has_transitions()) {
@@ -278,12 +291,12 @@ void ReplayServer::on_learner_message(wire::Received& msg, Clock::time_point now
     } else {
       refuse(Refusal::kIncompatible, "learner", rid, reason);
     }
-    reply_hello(learners_socket_, rid, reason);
+    reply_hello(learner_side_, rid, reason);
     return;
   }
   if (!learner) {
     refuse(Refusal::kNoHello, "learner", rid, "a message before an accepted Hello");
-    reply_hello(learners_socket_, rid, "send Hello first");
+    reply_hello(learner_side_, rid, "send Hello first");
     return;
   }
   if (envelope.has_sample_request()) {
@@ -326,13 +339,18 @@ std::string ReplayServer::check_hello(const wire::Hello& hello, wire::Role role)
   return {};
 }
 
-void ReplayServer::reply_hello(zmq::socket_t& socket, const std::string& rid, const std::string& reason) {
+void ReplayServer::reply_hello(Side& side, const std::string& rid, const std::string& reason) {
   wire::Envelope envelope;
   wire::HelloReply* reply = envelope.mutable_hello_reply();
   reply->set_accepted(reason.empty());
   reply->set_reason(reason);
   *reply->mutable_server() = mine_;
-  wire::send_to(socket, rid, envelope, zmq::send_flags::dontwait);
+  send(side, rid, envelope);
+}
+
+void ReplayServer::send(Side& side, const std::string& rid, const wire::Envelope& envelope) {
+  wire::send_to(side.socket, rid, envelope, zmq::send_flags::dontwait);
+  side.unread = true;  // sending may have taken in the socket's pending activity, which its ZMQ_FD then never shows
 }
 
 void ReplayServer::make_progress(Clock::time_point now) {
@@ -379,7 +397,7 @@ void ReplayServer::serve(const QueuedRequest& request, Clock::time_point now) {
   reply->set_request_id(request.request_id);
   wire::encode(sampled_, reply);
   fill_stats(reply->mutable_stats(), now);
-  wire::send_to(learners_socket_, request.routing_id, sample_reply_, zmq::send_flags::dontwait);
+  send(learner_side_, request.routing_id, sample_reply_);
 }
 
 void ReplayServer::fill_stats(wire::ReplayStats* stats, Clock::time_point now) {
@@ -406,7 +424,7 @@ void ReplayServer::ack(const std::string& rid, uint64_t sequence, const std::str
   a->set_sequence(sequence);
   a->set_accepted(error.empty());
   a->set_error(error);
-  wire::send_to(actors_socket_, rid, ack_, zmq::send_flags::dontwait);
+  send(actor_side_, rid, ack_);
 }
 
 void ReplayServer::refuse_request(const std::string& rid, uint64_t request_id, const std::string& error) {
@@ -414,7 +432,7 @@ void ReplayServer::refuse_request(const std::string& rid, uint64_t request_id, c
   wire::SampleReply* reply = envelope.mutable_sample_reply();
   reply->set_request_id(request_id);
   reply->set_error(error);
-  wire::send_to(learners_socket_, rid, envelope, zmq::send_flags::dontwait);
+  send(learner_side_, rid, envelope);
 }
 
 void ReplayServer::periodic(Clock::time_point now) {

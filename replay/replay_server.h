@@ -96,13 +96,24 @@ class ReplayServer {
     int batch_size;
   };
 
+  // A ROUTER socket, and whether it may hold messages not yet read (run() says why that is tracked).
+  struct Side {
+    explicit Side(zmq::context_t& context) : socket(context, zmq::socket_type::router) {}
+    zmq::socket_t socket;
+    bool unread = true;
+  };
+
+  // Reads up to kBurst messages; returns whether the socket may still hold more.
+  bool read_burst(Side& side, std::chrono::steady_clock::time_point now);
   void on_actor_message(wire::Received& msg, std::chrono::steady_clock::time_point now);
   void on_transitions(const std::string& routing_id, ActorRecord& actor, wire::Transitions& msg);
   void on_learner_message(wire::Received& msg, std::chrono::steady_clock::time_point now);
   void on_sample_request(const std::string& routing_id, LearnerRecord& learner, const wire::SampleRequest& req);
   // Checks a Hello for this socket's role; empty when it may connect.
   std::string check_hello(const wire::Hello& hello, wire::Role role) const;
-  void reply_hello(zmq::socket_t& socket, const std::string& routing_id, const std::string& reason);
+  void reply_hello(Side& side, const std::string& routing_id, const std::string& reason);
+  // Sends without blocking (a peer whose queue is full loses the message, as ROUTER sockets do).
+  void send(Side& side, const std::string& routing_id, const wire::Envelope& envelope);
 
   // Stores what the limiter allows and serves what it allows, alternately, until neither can move.
   void make_progress(std::chrono::steady_clock::time_point now);
@@ -127,7 +138,7 @@ class ReplayServer {
   int64_t max_batch_;  // the largest SampleRequest served: the limiter's window and the message size limit
 
   zmq::context_t context_{1};
-  zmq::socket_t actors_socket_, learners_socket_;
+  Side actor_side_, learner_side_;
   std::string actor_endpoint_, learner_endpoint_;
 
   std::map<std::string, LearnerRecord> learners_;

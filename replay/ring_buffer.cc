@@ -1,42 +1,99 @@
 #include "replay/ring_buffer.h"
 
+#include <sys/mman.h>
+
+#include <algorithm>
+#include <array>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 
 namespace es {
+
+namespace {
+
+// Asks for transparent huge pages under a field's storage: a large buffer then takes a page fault per 2 MiB
+// instead of per 4 KiB as it fills, and random sampling misses the TLB far less. Only whole 2 MiB pages inside the
+// allocation are advised; a small buffer is left as it is.
+void advise_huge_pages(Matrix& m) {
+#ifdef MADV_HUGEPAGE
+  constexpr uintptr_t kHuge = uintptr_t{2} << 20;
+  const auto begin = reinterpret_cast<uintptr_t>(m.data());
+  const uintptr_t first = (begin + kHuge - 1) & ~(kHuge - 1);
+  const uintptr_t last = (begin + sizeof(float) * static_cast<size_t>(m.size())) & ~(kHuge - 1);
+  if (last > first) madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);  // advice: failure is fine
+#endif
+}
+
+// The six fields, in the order of the snapshot format.
+std::array<const Matrix*, 6> fields(const TransitionBatch& b) {
+  return {&b.obs, &b.action, &b.reward, &b.next_obs, &b.terminated, &b.truncated};
+}
+std::array<Matrix*, 6> fields(TransitionBatch& b) {
+  return {&b.obs, &b.action, &b.reward, &b.next_obs, &b.terminated, &b.truncated};
+}
+
+// Copies column `from` of src to column `to` of dst.
+void copy_column(const Matrix& src, Eigen::Index from, Matrix& dst, Eigen::Index to) {
+  std::copy_n(src.data() + from * src.rows(), src.rows(), dst.data() + to * dst.rows());
+}
+
+}  // namespace
 
 RingBuffer::RingBuffer(int obs_dim, int act_dim, int64_t capacity)
     : obs_dim_(obs_dim), act_dim_(act_dim), capacity_(capacity) {
   if (obs_dim <= 0 || act_dim <= 0 || capacity <= 0)
     throw std::invalid_argument("ring buffer: dimensions and capacity must be positive");
   data_.resize(obs_dim, act_dim, capacity);
+  for (Matrix* m : fields(data_)) advise_huge_pages(*m);
 }
 
 void RingBuffer::add(const TransitionBatch& batch) {
   if (const std::string error = validate(batch, obs_dim_, act_dim_); !error.empty())
     throw std::invalid_argument("transition batch refused: " + error);
-  for (Eigen::Index i = 0; i < batch.size(); ++i) {
-    data_.obs.col(head_) = batch.obs.col(i);
-    data_.action.col(head_) = batch.action.col(i);
-    data_.reward(head_) = batch.reward(i);
-    data_.next_obs.col(head_) = batch.next_obs.col(i);
-    data_.terminated(head_) = batch.terminated(i);
-    data_.truncated(head_) = batch.truncated(i);
-    head_ = (head_ + 1) % capacity_;
+  const int64_t n = batch.size();
+  // Of a batch larger than the ring only the newest capacity_ transitions would survive: the rest are skipped.
+  const int64_t skip = std::max<int64_t>(0, n - capacity_);
+  const int64_t start = (head_ + skip) % capacity_;
+  const int64_t first_run = std::min(n - skip, capacity_ - start);  // up to the end of the ring, then from slot 0
+  const auto src = fields(batch);
+  const auto dst = fields(data_);
+  for (size_t f = 0; f < src.size(); ++f) {
+    const Eigen::Index rows = src[f]->rows();
+    const float* from = src[f]->data() + skip * rows;
+    std::copy_n(from, first_run * rows, dst[f]->data() + start * rows);
+    std::copy_n(from + first_run * rows, (n - skip - first_run) * rows, dst[f]->data());
   }
-  size_ = std::min(capacity_, size_ + batch.size());
-  total_added_ += batch.size();
+  head_ = (head_ + n) % capacity_;
+  size_ = std::min(capacity_, size_ + n);
+  total_added_ += n;
 }
 
 void RingBuffer::gather(std::span<const int64_t> indices, TransitionBatch* out) const {
   const auto n = static_cast<Eigen::Index>(indices.size());
   out->resize(obs_dim_, act_dim_, n);
+  const int64_t oldest = slot(0);
+  const auto slot_of = [&](Eigen::Index i) {
+    const int64_t s = oldest + indices[i];
+    return s >= capacity_ ? s - capacity_ : s;
+  };
+  // Random slots of a large buffer are cache misses: the lines of the transition kPrefetch ahead are requested
+  // while this one is copied, so the misses overlap instead of coming one after another.
+  constexpr Eigen::Index kPrefetch = 8;
   for (Eigen::Index i = 0; i < n; ++i) {
-    const int64_t s = slot(indices[i]);
-    out->obs.col(i) = data_.obs.col(s);
-    out->action.col(i) = data_.action.col(s);
+    if (i + kPrefetch < n) {
+      const int64_t p = slot_of(i + kPrefetch);
+      for (const Matrix* m : fields(data_)) {
+        const float* col = m->data() + p * m->rows();
+        __builtin_prefetch(col);
+        __builtin_prefetch(col + m->rows() - 1);
+      }
+    }
+    const int64_t s = slot_of(i);
+    copy_column(data_.obs, s, out->obs, i);
+    copy_column(data_.action, s, out->action, i);
     out->reward(i) = data_.reward(s);
-    out->next_obs.col(i) = data_.next_obs.col(s);
+    copy_column(data_.next_obs, s, out->next_obs, i);
     out->terminated(i) = data_.terminated(s);
     out->truncated(i) = data_.truncated(s);
   }
@@ -55,12 +112,7 @@ void RingBuffer::save(BinaryWriter& w) const {
     w.bytes(m.data() + start * m.rows(), col_bytes * static_cast<size_t>(first_run));
     w.bytes(m.data(), col_bytes * static_cast<size_t>(size_ - first_run));
   };
-  write_field(data_.obs);
-  write_field(data_.action);
-  write_field(data_.reward);
-  write_field(data_.next_obs);
-  write_field(data_.terminated);
-  write_field(data_.truncated);
+  for (const Matrix* m : fields(data_)) write_field(*m);
 }
 
 void RingBuffer::load(BinaryReader& r) {

@@ -34,6 +34,23 @@ TEST(RingBuffer, StoresInOrderAndOverwritesOldestWhenFull) {
   }
 }
 
+TEST(RingBuffer, ABatchLargerThanTheRingLeavesItsNewestTransitionsInOrder) {
+  RingBuffer rb(3, 2, 4);
+  rb.add(numbered(0, 3));
+  rb.add(numbered(3, 10));  // 13 added into 4 slots, starting mid-ring: 9 to 12 remain
+  EXPECT_EQ(rb.size(), 4);
+  EXPECT_EQ(rb.total_added(), 13);
+  TransitionBatch out;
+  rb.gather(std::vector<int64_t>{0, 1, 2, 3}, &out);
+  EXPECT_EQ(out.reward, numbered(9, 4).reward);
+  EXPECT_EQ(out.obs, numbered(9, 4).obs);
+  EXPECT_EQ(out.truncated, numbered(9, 4).truncated);
+  rb.add(numbered(13, 1));  // and the oldest (9) goes next
+  rb.gather(std::vector<int64_t>{0, 3}, &out);
+  EXPECT_EQ(out.reward(0), 100.0f);
+  EXPECT_EQ(out.reward(1), 130.0f);
+}
+
 TEST(RingBuffer, RefusesMalformedBatchesAndStoresNothing) {
   RingBuffer rb(3, 2, 10);
   TransitionBatch wrong_obs = numbered(0, 2, 4, 2);
