@@ -25,10 +25,11 @@ struct ActorFlags {
   std::string replay = "tcp://127.0.0.1:5555";
   std::string learner = "tcp://127.0.0.1:5557";
   int actor_id = 0;
-  int window = 4;
-  // Small batches keep the weight lag short: while the replay's limiter holds actors back, every actor's window of
-  // batches waits there (on Hopper with 2 actors and a window of 4, 16 per message measured ~190 updates of lag, 64
-  // ~700), and on loopback or a LAN the extra messages cost nothing that shows.
+  int window = es::ReplaySinkOptions{}.window;
+  // Small batches keep the weight lag short: while the replay's limiter holds actors back, each actor has a batch
+  // waiting there (on Hopper with 2 actors, 16 per message and weights published every 10 updates, ~90 updates of
+  // lag were measured; a fixed window of 4 gave ~185), and on loopback or a LAN the extra messages cost nothing
+  // that shows.
   int transitions_per_message = 16;
   int64_t max_steps = 0;
   double replay_timeout_s = 5;
@@ -41,7 +42,8 @@ void add_actor_flags(CLI::App& app, ActorFlags& f) {
   app.add_option("--learner", f.learner, "es-learner's weights endpoint")->capture_default_str()->configurable(false);
   app.add_option("--actor-id", f.actor_id, "This actor's number: its peer id is actor-<id>, its seed stream 1000+id")
       ->capture_default_str()->configurable(false)->check(CLI::NonNegativeNumber);
-  app.add_option("--window", f.window, "Unacknowledged batches in flight before the actor blocks")
+  app.add_option("--window", f.window,
+                 "Unacknowledged batches in flight before the actor blocks (one while the replay's limiter holds them)")
       ->capture_default_str()->check(CLI::Range(1, 64));
   app.add_option("--transitions-per-message", f.transitions_per_message, "Transitions per Transitions message")
       ->capture_default_str()->check(CLI::Range(1, 4096));

@@ -17,7 +17,8 @@ ReplaySink::ReplaySink(zmq::context_t& context, std::string endpoint, const wire
     : connection_(context, std::move(endpoint), me, options.connection, log),
       options_(options),
       log_(std::move(log)),
-      stop_(stop) {
+      stop_(stop),
+      window_(options.window) {
   if (options_.window < 1) throw std::invalid_argument("--window must be at least 1");
 }
 
@@ -53,6 +54,7 @@ void ReplaySink::on_ack(const wire::InsertAck& ack) {
   if (ack.accepted()) {
     ++counters_.acked;
     counters_.transitions_acked += it->transitions;
+    window_ = ack.held() ? 1 : std::min(options_.window, window_ + 1);
   } else {
     ++counters_.refused;
     log_->warn("es-replay refused batch {}: {}", ack.sequence(), ack.error());
@@ -88,7 +90,7 @@ void ReplaySink::add(const TransitionBatch& batch) {
   for (;;) {
     const auto start = Clock::now();
     bool waited = false;
-    while (!connection_.in_session() || in_flight() >= options_.window) {
+    while (!connection_.in_session() || in_flight() >= window_) {
       if (stop_.load(std::memory_order_relaxed)) {
         if (waited) counters_.ack_wait_s += seconds_since(start);
         ++counters_.dropped;

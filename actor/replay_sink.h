@@ -2,6 +2,9 @@
 // An actor's TransitionSink over ZeroMQ: each add() sends one Transitions message to es-replay, which answers
 // with an InsertAck once the batch is stored. At most `window` batches are unacknowledged; add() blocks while
 // the window is full — the backpressure of a slow or rate-limited replay — and counts that time (ack_wait_s).
+// While the replay's rate limiter holds this actor's batches (their acks say `held`), the window is one batch:
+// the learner sets the pace then, so a wider window would only add batches waiting at the replay, each of them
+// weight lag. Every ack that comes back unheld widens it by one again, up to `window`.
 //
 // Sequence numbers run 1, 2, 3… for the life of the process, across replay restarts, so the replay counts the
 // batches it never received. When the replay restarts, the unacknowledged batches are written off as lost and
@@ -20,7 +23,7 @@
 namespace es {
 
 struct ReplaySinkOptions {
-  int window = 4;  // unacknowledged batches in flight
+  int window = 32;  // unacknowledged batches in flight, at most (es-actor's --window)
   ReplayConnectionOptions connection;
 };
 
@@ -51,6 +54,8 @@ class ReplaySink final : public TransitionSink {
   void set_policy_version(uint64_t version) { policy_version_ = version; }
   const ReplaySinkCounters& counters() const { return counters_; }
   int in_flight() const { return static_cast<int>(in_flight_.size()); }
+  // The window in force: options.window, or less after acks that the limiter held.
+  int window() const { return window_; }
 
  private:
   // Handles at most one message arriving within timeout_s; false when none came.
@@ -68,6 +73,7 @@ class ReplaySink final : public TransitionSink {
     int64_t transitions;
   };
   std::deque<InFlight> in_flight_;  // in sequence order
+  int window_;
   uint64_t next_sequence_ = 1;
   uint64_t policy_version_ = 0;
   int64_t env_steps_ = 0;

@@ -220,7 +220,8 @@ int main(int argc, char** argv) {
   CLI::App app{"replay_bench: loopback clients of a running es-replay"};
   app.require_subcommand(1);
   Common c;
-  int actors = 1, per_message = 16, window = 4, batch_size = 256, prefetch = 4, latency_requests = 1000;
+  int actors = 1, per_message = 16, window = es::ReplaySinkOptions{}.window, batch_size = 256, prefetch = 4,
+      latency_requests = 1000;
   std::string weights_bind;
   double window_s = 1.0;
   const auto common = [&](CLI::App* sub, const char* endpoint_help) {

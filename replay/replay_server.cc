@@ -246,7 +246,7 @@ void ReplayServer::on_transitions(const std::string& rid, ActorRecord& actor, wi
   }
   // Inserts are stored in arrival order, so once one is held every later one queues behind it.
   if (held_.empty() && state_.limiter.can_insert(state_.buffer.size())) {
-    store(rid, actor, msg, decoded_);
+    store(rid, actor, msg, decoded_, /*held=*/false);
     return;
   }
   for (auto* field : {msg.mutable_obs(), msg.mutable_action(), msg.mutable_reward(), msg.mutable_next_obs(),
@@ -363,7 +363,7 @@ void ReplayServer::make_progress(Clock::time_point now) {
       ActorRecord* actor = state_.actors.find(h.routing_id);  // never forgotten while it has batches held
       --actor->held;
       // A batch from an earlier incarnation is dropped unacknowledged: the process that sent it is gone.
-      if (actor->incarnation == h.incarnation) store(h.routing_id, *actor, h.meta, h.batch);
+      if (actor->incarnation == h.incarnation) store(h.routing_id, *actor, h.meta, h.batch, /*held=*/true);
       moved = true;
     }
     if (!requests_.empty() && state_.limiter.can_sample(state_.buffer.size(), requests_.front().batch_size)) {
@@ -378,11 +378,11 @@ void ReplayServer::make_progress(Clock::time_point now) {
 }
 
 void ReplayServer::store(const std::string& rid, ActorRecord& actor, const wire::Transitions& meta,
-                         const TransitionBatch& batch) {
+                         const TransitionBatch& batch, bool held) {
   state_.buffer.add(batch);
   state_.limiter.inserted(batch.size());
   state_.actors.stored(actor, meta);
-  ack(rid, meta.sequence(), {});
+  ack(rid, meta.sequence(), {}, held);
 }
 
 void ReplayServer::serve(const QueuedRequest& request, Clock::time_point now) {
@@ -419,11 +419,12 @@ void ReplayServer::refuse(Refusal reason, const char* socket, const std::string&
                                                   " '" + printable(rid) + "': " + detail);
 }
 
-void ReplayServer::ack(const std::string& rid, uint64_t sequence, const std::string& error) {
+void ReplayServer::ack(const std::string& rid, uint64_t sequence, const std::string& error, bool held) {
   wire::InsertAck* a = ack_.mutable_insert_ack();
   a->set_sequence(sequence);
   a->set_accepted(error.empty());
   a->set_error(error);
+  a->set_held(held);
   send(actor_side_, rid, ack_);
 }
 

@@ -118,7 +118,7 @@ class ReplayServer {
   // Stores what the limiter allows and serves what it allows, alternately, until neither can move.
   void make_progress(std::chrono::steady_clock::time_point now);
   void store(const std::string& routing_id, ActorRecord& actor, const wire::Transitions& meta,
-             const TransitionBatch& batch);
+             const TransitionBatch& batch, bool held);
   void serve(const QueuedRequest& request, std::chrono::steady_clock::time_point now);
   void fill_stats(wire::ReplayStats* stats, std::chrono::steady_clock::time_point now);
   void periodic(std::chrono::steady_clock::time_point now);
@@ -126,7 +126,7 @@ class ReplayServer {
 
   // Counts and logs (throttled) a refusal; the caller answers it where the peer is known.
   void refuse(Refusal reason, const char* socket, const std::string& routing_id, const std::string& detail);
-  void ack(const std::string& routing_id, uint64_t sequence, const std::string& error);
+  void ack(const std::string& routing_id, uint64_t sequence, const std::string& error, bool held = false);
   void refuse_request(const std::string& routing_id, uint64_t request_id, const std::string& error);
 
   ReplayServerConfig config_;

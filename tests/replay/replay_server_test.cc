@@ -17,6 +17,7 @@
 #include <spdlog/sinks/null_sink.h>
 #include <spdlog/sinks/ostream_sink.h>
 
+#include "actor/replay_sink.h"
 #include "tests/replay/test_util.h"
 
 namespace es {
@@ -284,15 +285,55 @@ TEST(ReplayServer, HoldsSamplesUntilTheMinSizeThenKeepsTheRatio) {
   // Now the actor runs ahead: inserts are allowed while diff <= 164, so from diff 36 batches of 40 land at
   // 36, 76, 116, 156 and the fifth (at 196) is held: its ack waits for the learner.
   for (int s = 12; s <= 16; ++s) c.actor.send(transitions(s, numbered(300 + 40 * s, 40)));
-  for (int s = 12; s <= 15; ++s) EXPECT_EQ(c.actor.ack().sequence(), static_cast<uint64_t>(s));
+  for (int s = 12; s <= 15; ++s) {
+    const wire::InsertAck ack = c.actor.ack();
+    EXPECT_EQ(ack.sequence(), static_cast<uint64_t>(s));
+    EXPECT_FALSE(ack.held());
+  }
   EXPECT_FALSE(c.actor.receive(150ms)) << "the fifth insert must be held by the limiter";
   EXPECT_TRUE(eventually(*c.server, [](const ReplayServerStats& s) { return s.held_inserts == 1; }));
   c.learner.send(sample_request(4, 32));  // diff 196 - 32 = 164: the held insert may land
   EXPECT_EQ(c.learner.sample_reply().request_id(), 4u);
-  EXPECT_EQ(c.actor.ack().sequence(), 16u);
+  const wire::InsertAck held = c.actor.ack();
+  EXPECT_EQ(held.sequence(), 16u);
+  EXPECT_TRUE(held.accepted());
+  EXPECT_TRUE(held.held()) << "its ack says the limiter held it";
   const ReplayServerStats s = c.server->stats();
   EXPECT_GT(s.insert_wait_s, 0.1);
   EXPECT_GT(s.sample_wait_s, 0.1);
+}
+
+TEST(ReplayServer, AnActorsWindowNarrowsToOneBatchWhileTheLimiterHoldsItAndWidensAsAcksComeBackUnheld) {
+  // 1 sample per insert, error buffer 16: an insert lands while diff <= 17, a sample of 8 while diff >= -7.
+  zmq::context_t context(1);
+  RunningServer server(config(/*min_size=*/1, /*samples_per_insert=*/1, /*error_buffer=*/16));
+  Peer learner(context, server->learner_endpoint(), "learner-0");
+  learner.send(hello(wire::ROLE_LEARNER, "learner-0"));
+  ASSERT_TRUE(learner.hello_reply().accepted());
+  const std::atomic<bool> stop{false};
+  ReplaySink sink(context, server->actor_endpoint(),
+                  {.role = wire::ROLE_ACTOR, .peer_id = "actor-0", .env_id = "Test-v0", .obs_dim = kObs,
+                   .act_dim = kAct, .algo = "td3"},
+                  {.window = 4}, quiet_logger(), stop);
+  sink.connect();
+  uint64_t request = 1;
+  const auto sample = [&](int times) {
+    for (int i = 0; i < times; ++i) learner.send(sample_request(request++, 8));
+    for (int i = 0; i < times; ++i) ASSERT_TRUE(learner.sample_reply().error().empty());
+  };
+  for (int i = 0; i < 7; ++i) sink.add(numbered(8 * i, 8));  // 3 stored at once (diff 24), the next 4 held
+  ASSERT_TRUE(eventually(*server, [](const ReplayServerStats& s) { return s.held_inserts == 4; }));
+  EXPECT_EQ(sink.window(), 4) << "acks of batches stored at once leave the window whole";
+  sample(4);  // each sample lets one held batch land
+  sink.drain(3.0);
+  EXPECT_EQ(sink.counters().acked, 7);
+  EXPECT_EQ(sink.window(), 1) << "acks of held batches narrow it to one";
+  sample(3);  // diff 0: the next three inserts land at once
+  for (int i = 7; i < 10; ++i) sink.add(numbered(8 * i, 8));
+  sink.drain(3.0);
+  EXPECT_EQ(sink.counters().acked, 10);
+  EXPECT_EQ(sink.window(), 4) << "each ack of a batch stored at once widens it by one";
+  EXPECT_EQ(server->stats().held_inserts, 0u);
 }
 
 TEST(ReplayServer, RefusesBadInputCountsItAndKeepsServingAWellFormedActor) {
