@@ -30,7 +30,7 @@ struct SacConfig {
   int target_subset = 0;        // critics in the target minimum; 0: all (SAC), 2: REDQ's M
   int policy_delay = 1;         // critic updates per actor (and α) update; REDQ: its UTD, 20
   EsConfig es;
-  int threads = 1;              // threads sharing each product; results are the same bits for any count
+  int threads = 1;              // learner threads (critics and layer products are shared); any count, same bits
 };
 
 // REDQ's target subset: *out = m distinct entries of *pool, uniformly (a partial Fisher–Yates shuffle of pool,

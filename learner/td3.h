@@ -24,7 +24,7 @@ struct Td3Config {
   float noise_clip = 0.5f;    // and its clip, same units
   int policy_delay = 2;       // actor and target networks update every policy_delay critic steps
   EsConfig es;
-  int threads = 1;            // threads sharing each product; results are the same bits for any count
+  int threads = 1;            // learner threads (critics and layer products are shared); any count, same bits
 };
 
 class Td3 final : public Agent {

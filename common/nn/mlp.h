@@ -68,7 +68,7 @@ class Mlp {
   // constant batch size allocates nothing.
   const Matrix& forward(const Eigen::Ref<const Matrix>& x);
   // As forward, but reads x in place instead of copying it: x must stay alive and unchanged until the last backward
-  // from this forward, which reads it for the first layer's weight gradient.
+  // from this forward (in this MLP or a copy of it), which reads it for the first layer's weight gradient.
   const Matrix& forward_view(const Matrix& x);
   const Matrix& forward_view(Matrix&&) = delete;  // a temporary would be gone by then
   // The last forward's output.
