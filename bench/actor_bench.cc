@@ -4,8 +4,11 @@
 // qpos and qvel copied into an observation buffer — the physics an actor cannot avoid, and nothing else. It
 // restarts (mj_resetData + mj_forward) as often as the actor's episodes end, measured while the actor warms up:
 // a fallen Humanoid lying in contact costs more per step than a standing one, so a raw rollout that never
-// resets would measure another state distribution. Rounds interleave the two modes; one JSON line per env, mode
-// and round.
+// resets would measure another state distribution. The controls matter as much (an untrained policy's nearly
+// constant actions make other contacts than uniform random ones), so a third mode, raw_actor_trajectories, steps
+// the actor's own trajectories again — the states its episodes started from and the controls it applied, as
+// recorded while it warmed up — with the physics alone: exactly the work an actor cannot avoid. Rounds interleave
+// the modes; one JSON line per env, mode and round.
 // (Sending to a real es-replay is measured by replay_bench watch-actor with the real es-actor.)
 
 #include <mujoco/mujoco.h>
@@ -30,10 +33,47 @@ const std::map<std::string, std::string> kModelFiles = {{"Hopper-v2", "hopper.xm
                                                         {"HalfCheetah-v2", "half_cheetah.xml"},
                                                         {"Ant-v2", "ant.xml"},
                                                         {"Humanoid-v2", "humanoid.xml"}};
+// What an actor did with its env: each episode's start state (qpos, qvel) and the controls of its steps.
+struct Trajectories {
+  struct Episode {
+    std::vector<double> qpos, qvel, controls;  // controls: nu per step
+  };
+  std::vector<Episode> episodes;
+};
+
+// The actor's env, recording into a Trajectories while `recording` is set.
+class RecordingEnv final : public es::env::Env {
+ public:
+  RecordingEnv(std::unique_ptr<es::env::Env> env, Trajectories* out)
+      : env_(std::move(env)), mujoco_(dynamic_cast<const es::env::MujocoEnv&>(*env_)), out_(out) {}
+  const es::env::EnvSpec& spec() const override { return env_->spec(); }
+  void reset(es::Rng& rng, std::span<double> obs) override {
+    env_->reset(rng, obs);
+    if (!recording) return;
+    const mjData* d = mujoco_.data();
+    const mjModel* m = mujoco_.model();
+    out_->episodes.push_back({.qpos = {d->qpos, d->qpos + m->nq}, .qvel = {d->qvel, d->qvel + m->nv}, .controls = {}});
+  }
+  es::env::StepResult step(std::span<const double> action, std::span<double> obs) override {
+    if (recording && !out_->episodes.empty())
+      out_->episodes.back().controls.insert(out_->episodes.back().controls.end(), action.begin(), action.end());
+    return env_->step(action, obs);
+  }
+  const es::env::MujocoEnv& mujoco() const { return mujoco_; }
+  bool recording = false;
+
+ private:
+  std::unique_ptr<es::env::Env> env_;
+  const es::env::MujocoEnv& mujoco_;
+  Trajectories* out_;
+};
+
 class RawRollout {
  public:
-  RawRollout(const std::string& path, int frame_skip, int64_t episode_steps)
-      : frame_skip_(frame_skip), episode_steps_(episode_steps) {
+  // Random controls, restarting from the model's initial state every episode_steps steps; or, with trajectories,
+  // their controls from their start states, one episode after another.
+  RawRollout(const std::string& path, int frame_skip, int64_t episode_steps, const Trajectories* trajectories = nullptr)
+      : frame_skip_(frame_skip), episode_steps_(episode_steps), trajectories_(trajectories) {
     char error[1024] = "";
     model_ = mj_loadXML(path.c_str(), nullptr, error, sizeof error);
     if (model_ == nullptr) throw std::runtime_error("cannot load " + path + ": " + error);
@@ -49,29 +89,49 @@ class RawRollout {
   }
 
   void step() {
-    for (int i = 0; i < model_->nu; ++i) {
-      const double* range = model_->actuator_ctrlrange + 2 * i;
-      data_->ctrl[i] = rng_.uniform(range[0], range[1]);
+    if (trajectories_) {
+      const std::vector<double>& controls = trajectories_->episodes[episode_].controls;
+      std::copy_n(controls.begin() + steps_ * model_->nu, model_->nu, data_->ctrl);
+    } else {
+      for (int i = 0; i < model_->nu; ++i) {
+        const double* range = model_->actuator_ctrlrange + 2 * i;
+        data_->ctrl[i] = rng_.uniform(range[0], range[1]);
+      }
     }
     for (int i = 0; i < frame_skip_; ++i) mj_step(model_, data_);
     std::copy(data_->qpos, data_->qpos + model_->nq, obs_.begin());
     std::copy(data_->qvel, data_->qvel + model_->nv, obs_.begin() + model_->nq);
-    if (++steps_ % episode_steps_ == 0) reset();
+    if (++steps_ == episode_length()) {
+      if (trajectories_) episode_ = (episode_ + 1) % trajectories_->episodes.size();
+      reset();
+    }
   }
 
  private:
+  int64_t episode_length() const {
+    return trajectories_ ? static_cast<int64_t>(trajectories_->episodes[episode_].controls.size()) / model_->nu
+                         : episode_steps_;
+  }
   void reset() {
     mj_resetData(model_, data_);
+    if (trajectories_) {
+      const Trajectories::Episode& e = trajectories_->episodes[episode_];
+      std::copy(e.qpos.begin(), e.qpos.end(), data_->qpos);
+      std::copy(e.qvel.begin(), e.qvel.end(), data_->qvel);
+    }
     mj_forward(model_, data_);
+    steps_ = 0;
   }
 
   mjModel* model_ = nullptr;
   mjData* data_ = nullptr;
   int frame_skip_;
   int64_t episode_steps_;
+  const Trajectories* trajectories_;
+  size_t episode_ = 0;
   es::Rng rng_{0};
   std::vector<double> obs_;
-  int64_t steps_ = 0;
+  int64_t steps_ = 0;  // into the episode
 };
 
 // Hands the actor one set of weights, version 1, so it acts with the policy (inference + noise) from step one.
@@ -110,9 +170,10 @@ int main(int argc, char** argv) {
   try {
     struct Setup {
       std::string env;
-      std::unique_ptr<RawRollout> raw;
+      std::unique_ptr<Trajectories> trajectories;
+      std::unique_ptr<RawRollout> raw, replayed;
       std::unique_ptr<es::ActorLoop> actor;
-      int64_t raw_n = 0, actor_n = 0;
+      int64_t raw_n = 0, replayed_n = 0, actor_n = 0;
     };
     std::vector<Setup> setups;
     NullSink sink;
@@ -121,14 +182,17 @@ int main(int argc, char** argv) {
       es::TrainConfig config;  // TD3's defaults: a deterministic 256-256 policy with Gaussian exploration noise
       config.env = id;
       es::finalize(config);
-      auto env = es::env::make_env(id, es::env_options(config));
-      const int frame_skip = dynamic_cast<const es::env::MujocoEnv&>(*env).frame_skip();
+      auto trajectories = std::make_unique<Trajectories>();
+      auto env = std::make_unique<RecordingEnv>(es::env::make_env(id, es::env_options(config)), trajectories.get());
+      RecordingEnv& recorder = *env;
       const es::env::EnvSpec spec = env->spec();
       const es::ActionBox box(spec.action_low, spec.action_high);
       const auto agent = es::make_agent(config, spec.obs_dim, box);
       es::ExplorationConfig exploration = config.exploration;
       exploration.start_steps = 0;
+      recorder.recording = true;  // from the first episode on, which the ActorLoop begins now
       Setup s{.env = id,
+              .trajectories = std::move(trajectories),
               .actor = std::make_unique<es::ActorLoop>(std::move(env), es::make_policy(*agent, box), exploration,
                                                        /*seed=*/1, transitions_per_message)};
       FixedWeights weights(agent->policy_params());
@@ -140,22 +204,36 @@ int main(int argc, char** argv) {
         steps_in_episodes = s.actor->steps();
       };
       s.actor_n = es::bench::calibrate(act, seconds);
+      recorder.recording = false;
+      // The episode running at the end is cut short: replayed, it would restart sooner than the actor's do.
+      if (s.trajectories->episodes.size() > 1) s.trajectories->episodes.pop_back();
       const int64_t episode_steps =
           episodes > 0 ? std::max<int64_t>(1, steps_in_episodes / episodes) : s.actor->steps();
-      s.raw = std::make_unique<RawRollout>(es::env::model_path(es::env_options(config), kModelFiles.at(id)),
-                                           frame_skip, episode_steps);
+      const std::string model = es::env::model_path(es::env_options(config), kModelFiles.at(id));
+      const int frame_skip = recorder.mujoco().frame_skip();
+      s.raw = std::make_unique<RawRollout>(model, frame_skip, episode_steps);
+      s.replayed = std::make_unique<RawRollout>(model, frame_skip, episode_steps, s.trajectories.get());
       auto raw = [&] { s.raw->step(); };
+      auto replayed = [&] { s.replayed->step(); };
       s.raw_n = es::bench::calibrate(raw, seconds);
+      s.replayed_n = es::bench::calibrate(replayed, seconds);
       es::bench::JsonLine().add("env", id).add("mode", "episode_steps").add("steps", episode_steps).print();
       setups.push_back(std::move(s));
     }
     for (int round = 0; round < repeats; ++round) {
       for (Setup& s : setups) {
         auto raw = [&] { s.raw->step(); };
+        auto replayed = [&] { s.replayed->step(); };
         auto act = [&] { s.actor->step(sink); };  // es-actor's loop, less its weight polling
         const double raw_rate = static_cast<double>(s.raw_n) / es::bench::time_loop(raw, s.raw_n);
+        const double replayed_rate = static_cast<double>(s.replayed_n) / es::bench::time_loop(replayed, s.replayed_n);
         const double actor_rate = static_cast<double>(s.actor_n) / es::bench::time_loop(act, s.actor_n);
         es::bench::JsonLine().add("env", s.env).add("mode", "raw").add("steps_per_s", raw_rate).print();
+        es::bench::JsonLine()
+            .add("env", s.env)
+            .add("mode", "raw_actor_trajectories")
+            .add("steps_per_s", replayed_rate)
+            .print();
         es::bench::JsonLine().add("env", s.env).add("mode", "actor_noop").add("steps_per_s", actor_rate).print();
       }
     }

@@ -238,9 +238,11 @@ def actor(p, tmp):
             raise RuntimeError(f"replay_bench watch-actor failed for {env}")
         sent = [json.loads(l)["steps_per_s"] for l in stdout.splitlines() if l.startswith("{")]
         raw = median([l["steps_per_s"] for l in lines if l["env"] == env and l["mode"] == "raw"])
+        replayed = median([l["steps_per_s"] for l in lines if l["env"] == env and l["mode"] == "raw_actor_trajectories"])
         noop = median([l["steps_per_s"] for l in lines if l["env"] == env and l["mode"] == "actor_noop"])
         episode = next(l["steps"] for l in lines if l["env"] == env and l["mode"] == "episode_steps")
-        out.append({"env": env, "raw_steps_per_s": raw, "actor_noop_steps_per_s": noop,
+        out.append({"env": env, "raw_steps_per_s": raw, "raw_actor_trajectories_steps_per_s": replayed,
+                    "actor_noop_steps_per_s": noop, "sent_ratio_same_controls": median(sent) / replayed,
                     "es_actor_steps_per_s": median(sent), "noop_ratio": noop / raw, "sent_ratio": median(sent) / raw,
                     "raw_episode_steps": episode})
     return out
@@ -383,13 +385,15 @@ def report(info, profile, res):
                          check(f"ES overhead K={e['critics']}", f"{100 * e['overhead']:+.2f} %", "<=1 %",
                                e["overhead"] <= ES_OVERHEAD_MAX))
     if "actor" in res:
-        lines += ["", "Actor env steps/s vs a raw MuJoCo rollout (random controls, frame skip, obs copy, resets at "
-                  "the actor's episode length)",
-                  f"  {'env':<16}{'raw':>9}{'ActorLoop':>11}{'ratio':>7}{'es-actor->es-replay':>21}{'ratio':>7}"]
+        lines += ["", "Actor env steps/s vs a raw MuJoCo rollout (frame skip, obs copy, resets at the actor's episode "
+                  "length): 'raw' with uniform random controls, 'raw same' stepping the actor's own recorded start "
+                  "states and controls (the physics the actor cannot avoid)",
+                  f"  {'env':<16}{'raw':>9}{'raw same':>10}{'ActorLoop':>11}{'es-actor->es-replay':>21}"
+                  f"{'/raw':>7}{'/same':>7}"]
         for a in res["actor"]:
-            lines.append(f"  {a['env']:<16}{a['raw_steps_per_s']:>9.0f}{a['actor_noop_steps_per_s']:>11.0f}"
-                         f"{100 * a['noop_ratio']:>6.0f}%{a['es_actor_steps_per_s']:>21.0f}"
-                         f"{100 * a['sent_ratio']:>6.0f}%  " +
+            lines.append(f"  {a['env']:<16}{a['raw_steps_per_s']:>9.0f}{a['raw_actor_trajectories_steps_per_s']:>10.0f}"
+                         f"{a['actor_noop_steps_per_s']:>11.0f}{a['es_actor_steps_per_s']:>21.0f}"
+                         f"{100 * a['sent_ratio']:>6.0f}%{100 * a['sent_ratio_same_controls']:>6.0f}%  " +
                          check(f"actor {a['env']} (sending included) / raw", f"{100 * a['sent_ratio']:.0f} %",
                                ">=90 %", a["sent_ratio"] >= ACTOR_MIN_RATIO))
     if "replay" in res:
