@@ -1,6 +1,8 @@
 // es-env: roll one episode of a task out from reset and print every step as CSV, so the C++ tasks can be checked
 // step by step against another implementation (Gym) fed the same actions; or, with --serve, step the task for
-// another program over stdin/stdout (how bench/td3_reference.py trains a PyTorch peer on exactly these tasks).
+// another program over stdin/stdout (how bench/td3_reference.py trains a PyTorch peer on exactly these tasks); or,
+// with --random-policy N, print the returns of N whole episodes of uniform random actions: the "random policy" a
+// short learning run is judged against.
 
 #include <CLI/CLI.hpp>
 
@@ -87,6 +89,32 @@ std::vector<std::vector<double>> random_actions(const es::env::EnvSpec& spec, ui
   return actions;
 }
 
+// --random-policy: episode e acts as --random does with seed + e, until it ends (by the time limit at the latest).
+// One CSV row: episodes,return_mean,return_std,length_mean (std over episodes, population).
+int random_policy(es::env::Env& env, uint64_t seed, int episodes) {
+  const es::env::EnvSpec& spec = env.spec();
+  std::vector<double> returns, obs(spec.obs_dim);
+  double steps = 0;
+  for (int e = 0; e < episodes; ++e) {
+    es::Rng rng(seed + static_cast<uint64_t>(e));
+    env.reset(rng, obs);
+    double ret = 0;
+    for (const auto& action : random_actions(spec, seed + static_cast<uint64_t>(e), spec.max_episode_steps)) {
+      const es::env::StepResult r = env.step(action, obs);
+      ret += r.reward;
+      ++steps;
+      if (r.terminated || r.truncated) break;
+    }
+    returns.push_back(ret);
+  }
+  double mean = 0, var = 0;
+  for (double r : returns) mean += r / episodes;
+  for (double r : returns) var += (r - mean) * (r - mean) / episodes;
+  std::printf("episodes,return_mean,return_std,length_mean\n%d,%.6f,%.6f,%.1f\n", episodes, mean, std::sqrt(var),
+              steps / episodes);
+  return std::fflush(stdout) == 0 ? 0 : 1;
+}
+
 // %.17g round-trips every double exactly.
 void print_row(int step, const std::vector<double>& obs, const es::env::StepResult& r) {
   std::printf("%d", step);
@@ -152,9 +180,14 @@ int main(int argc, char** argv) {
   auto* random_opt =
       app.add_option("--random", random_steps, "Take N actions uniform in the action box instead of --actions");
   actions_opt->excludes(random_opt);
+  std::optional<int> policy_episodes;
+  auto* policy_opt = app.add_option("--random-policy", policy_episodes,
+                                    "Print the mean return of N episodes of uniform random actions (seeds seed.."
+                                    "seed+N-1) instead of a rollout");
+  policy_opt->excludes(actions_opt)->excludes(random_opt);
   bool serve_mode = false;
   app.add_flag("--serve", serve_mode, "Step the task for another program: requests on stdin, replies on stdout")
-      ->excludes(actions_opt)->excludes(random_opt);
+      ->excludes(actions_opt)->excludes(random_opt)->excludes(policy_opt);
   app.add_option("--reset-noise", reset_noise, "Reset noise scale (default: the task's); 0 starts exactly at qpos0");
   app.add_option("--model-dir", model_dir, "Directory with the MJCF models (default: $ES_MODEL_DIR, else built in)");
   app.add_flag("--contact-forces", contact_forces,
@@ -164,9 +197,10 @@ int main(int argc, char** argv) {
   std::vector<std::vector<double>> actions;
   try {
     app.parse(argc, argv);
-    if (actions_path.empty() && !random_steps && !serve_mode) {
-      throw std::runtime_error("give --actions FILE, --random N or --serve");
+    if (actions_path.empty() && !random_steps && !serve_mode && !policy_episodes) {
+      throw std::runtime_error("give --actions FILE, --random N, --random-policy N or --serve");
     }
+    if (policy_episodes && *policy_episodes < 1) throw std::runtime_error("--random-policy must be 1 or more");
     if (random_steps && *random_steps < 0) throw std::runtime_error("--random must be 0 or more");
     if (reset_noise && !(*reset_noise >= 0 && std::isfinite(*reset_noise))) {
       throw std::runtime_error("--reset-noise must be a finite number, 0 or more");
@@ -177,6 +211,7 @@ int main(int argc, char** argv) {
     options.contact_forces = contact_forces;
     env = es::env::make_env(env_id, options);
     if (serve_mode) return serve(*env, seed);
+    if (policy_episodes) return random_policy(*env, seed, *policy_episodes);
     actions = random_steps ? random_actions(env->spec(), seed, *random_steps)
                            : read_actions(actions_path, env->spec().act_dim);
   } catch (const CLI::CallForHelp& e) {

@@ -166,6 +166,54 @@ void blocked(const Epilogue& ep, const Operands& o, Range rows, Range cols, Inde
   }
 }
 
+// The register panel of the vector product: as many row packets as leave room for a load and a broadcast.
+constexpr int kVectorPanel = EIGEN_ARCH_DEFAULT_NUMBER_OF_REGISTERS >= 32 ? 16 : 8;
+
+// c[i] ← epilogue(Σ_p A(i, p) b[p]) for rows [i0, i0 + kMv packets), A column-major with leading dimension lda:
+// tile's multiply-add chains with one column, so a batch of one gets the bits of any column of a larger batch.
+// kPartial: the last packet holds fewer than a packet of rows (valid in all), read through a zero-padded buffer.
+template <int kMv, Kind kKind, bool kPartial>
+EIGEN_ALWAYS_INLINE void vector_panel(const Epilogue& ep, const float* a, Index lda, const float* b, Index k, float* c,
+                                      Index i0, Index valid) {
+  using namespace Eigen::internal;
+  Packet acc[kMv];
+  for (int v = 0; v < kMv; ++v) acc[v] = pset1<Packet>(0.0f);
+  const float* col = a + i0;
+  alignas(EIGEN_MAX_ALIGN_BYTES) float last[kPacketSize] = {};
+  for (Index p = 0; p < k; ++p, col += lda) {
+    const Packet bp = pset1<Packet>(b[p]);
+    for (int v = 0; v < kMv - kPartial; ++v) acc[v] = pmadd(ploadu<Packet>(col + v * kPacketSize), bp, acc[v]);
+    if constexpr (kPartial) {
+      const float* l = col + (kMv - 1) * kPacketSize;
+      std::copy(l, l + (valid - (kMv - 1) * kPacketSize), last);
+      acc[kMv - 1] = pmadd(pload<Packet>(last), bp, acc[kMv - 1]);
+    }
+  }
+  for (int v = 0; v < kMv; ++v) {
+    const Index i = i0 + v * kPacketSize;
+    store<kKind>(ep, acc[v], c + i, i, 0, valid - v * kPacketSize);
+  }
+}
+
+// The whole column, in panels of kVectorPanel packets and then halving ones; a partial last packet on its own.
+template <Kind kKind>
+void vector_product(const Epilogue& ep, const float* a, Index lda, const float* b, Index m, Index k, float* c) {
+  const Index full = m / kPacketSize * kPacketSize;
+  for (Index i = 0; i < full;) {
+    auto run = [&]<int kMv>(std::integral_constant<int, kMv>) {
+      vector_panel<kMv, kKind, false>(ep, a, lda, b, k, c, i, kMv * kPacketSize);
+      i += kMv * kPacketSize;
+    };
+    const Index packets = (full - i) / kPacketSize;
+    if (packets >= kVectorPanel) run(std::integral_constant<int, kVectorPanel>{});
+    else if (packets >= 8) run(std::integral_constant<int, 8>{});
+    else if (packets >= 4) run(std::integral_constant<int, 4>{});
+    else if (packets >= 2) run(std::integral_constant<int, 2>{});
+    else run(std::integral_constant<int, 1>{});
+  }
+  if (full < m) vector_panel<1, kKind, true>(ep, a, lda, b, k, c, full, m - full);
+}
+
 // Lends caller-owned packing buffers and precomputed blocking sizes to Eigen's kernel.
 class BorrowedBlocking : public Eigen::internal::level3_blocking<float, float> {
  public:
@@ -192,8 +240,10 @@ Gemm::Gemm(Op op, Index m, Index n, Index k) : op_(op), m_(m), n_(n), k_(k) {
   if (m < 0 || n < 0 || k < 0) throw std::invalid_argument("Gemm: negative dimension");
   // Below a few columns our tile would mostly compute repeated columns; Eigen's matrix-vector path wins there.
   blocked_ = m >= kBlockedMinRows && n >= kTileCols / 2;
+  // One column (a batch of one: acting) on its own register panel, in the blocked kernel's arithmetic.
+  vector_ = op == Op::kNN && m >= kBlockedMinRows && n == 1;
   // Otherwise the same dispatch as Eigen's: tiny products go coefficient-wise and vector-shaped ones to GEMV.
-  packed_ = !blocked_ && m > 0 && n > 0 && k > 0 && m != 1 && n != 1 && m + n + k >= EIGEN_GEMM_TO_COEFFBASED_THRESHOLD;
+  packed_ = !blocked_ && !vector_ && m > 0 && n > 0 && k > 0 && m != 1 && n != 1 && m + n + k >= EIGEN_GEMM_TO_COEFFBASED_THRESHOLD;
   if (!packed_) return;
   kc_ = k;
   mc_ = m;
@@ -224,6 +274,11 @@ void Gemm::run(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>
     throw std::invalid_argument("Gemm::run: workspace is not aligned to EIGEN_MAX_ALIGN_BYTES");
   }
 #endif
+  if (vector_) {
+    if (part == 0 && k_ > 0) run_vector(a, b, c, ep);
+    else if (part == 0) run_eigen(a, b, c, ep, workspace);
+    return;
+  }
   if (!blocked_) {
     if (part == 0) run_eigen(a, b, c, ep, workspace);
     return;
@@ -249,6 +304,19 @@ void Gemm::run(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>
     case Kind::kAssign: blocked<Kind::kAssign>(ep, o, rows, cols, k_, cd, ldc, workspace); break;
     case Kind::kBiasActivation: blocked<Kind::kBiasActivation>(ep, o, rows, cols, k_, cd, ldc, workspace); break;
     case Kind::kActivationGrad: blocked<Kind::kActivationGrad>(ep, o, rows, cols, k_, cd, ldc, workspace); break;
+  }
+}
+
+void Gemm::run_vector(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
+                      const Epilogue& ep) const {
+  const float* ad = a.data();
+  const float* bd = b.data();
+  float* cd = c.data();
+  switch (ep.kind) {
+    case Kind::kAccumulate: vector_product<Kind::kAccumulate>(ep, ad, a.outerStride(), bd, m_, k_, cd); break;
+    case Kind::kAssign: vector_product<Kind::kAssign>(ep, ad, a.outerStride(), bd, m_, k_, cd); break;
+    case Kind::kBiasActivation: vector_product<Kind::kBiasActivation>(ep, ad, a.outerStride(), bd, m_, k_, cd); break;
+    case Kind::kActivationGrad: vector_product<Kind::kActivationGrad>(ep, ad, a.outerStride(), bd, m_, k_, cd); break;
   }
 }
 

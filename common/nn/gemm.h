@@ -5,8 +5,9 @@
 // Products with at least kBlockedMinRows rows run on our own register-tiled kernel, written with Eigen's packet
 // primitives (AVX-512 here; AVX, SSE or NEON where that is what the build targets). It computes every element of
 // C as one chain of multiply-adds in k order, the same in every tile, and splits work between threads by columns,
-// or by whole packets of rows: so the bits of a result never depend on how many threads shared it. Smaller
-// products go to Eigen's kernels, driven with caller-owned packing buffers (Eigen's own GEMM mallocs them on every
+// or by whole packets of rows: so the bits of a result never depend on how many threads shared it. A one-column
+// product (a batch of one, as actors act) runs the same chains on a taller register panel, so its bits are those
+// of that column in any batch. Smaller products go to Eigen's kernels, driven with caller-owned packing buffers (Eigen's own GEMM mallocs them on every
 // call past EIGEN_STACK_ALLOCATION_LIMIT), on one thread.
 
 #include <Eigen/Core>
@@ -70,6 +71,8 @@ class Gemm {
  private:
   // Keeps the rhs packing buffer on the same alignment as the start of the workspace.
   static Eigen::Index padded(Eigen::Index floats) { return (floats + 15) / 16 * 16; }
+  void run_vector(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
+                  const Epilogue& ep) const;
   void run_eigen(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
                  const Epilogue& ep, float* workspace) const;
 
@@ -78,6 +81,7 @@ class Gemm {
   // Our kernel; otherwise Eigen's, packed (with the blocking below) or, where Eigen would take its matrix-vector
   // or coefficient-wise path, which allocates nothing anyway, not.
   bool blocked_ = false;
+  bool vector_ = false;  // a one-column NN product: our kernel's arithmetic on a taller register panel
   bool packed_ = false;
   Eigen::Index mc_ = 0, nc_ = 0, kc_ = 0;
   Eigen::Index lhs_block_ = 0, rhs_block_ = 0;

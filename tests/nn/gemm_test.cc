@@ -19,7 +19,8 @@ struct Shape {
 // Covers Eigen's coefficient-wise (tiny) and GEMV (m or n = 1) dispatch, rank-1 depth, odd sizes around the
 // kernel's 48×4 register tile, and sizes large enough to be split into several cache blocks.
 const Shape kShapes[] = {{3, 4, 5},    {1, 37, 29},  {41, 1, 23},   {33, 35, 1},   {48, 4, 16}, {49, 5, 17},
-                         {256, 256, 11}, {6, 256, 256}, {256, 256, 256}, {301, 257, 700}, {1500, 96, 300}};
+                         {256, 256, 11}, {6, 256, 256}, {256, 256, 256}, {301, 257, 700}, {1500, 96, 300},
+                         {256, 1, 256},  {17, 1, 376},  {300, 1, 11}};
 
 void check_op(Gemm::Op op) {
   Rng rng(static_cast<uint64_t>(op) + 10);
@@ -116,6 +117,32 @@ TEST(Gemm, PartsCoverTheProductAndGiveTheSameBits) {
         for (int part = 0; part < parts; ++part) gemm.run(p.a, p.b, shared, ep, workspace.data(), part, parts);
         EXPECT_TRUE((shared.array() == whole.array()).all())
             << "op " << static_cast<int>(op) << " m=" << s.m << " n=" << s.n << " k=" << s.k << " parts " << parts;
+      }
+    }
+  }
+}
+
+// A batch of one (an actor acting) runs the vector kernel, yet gets the bits the blocked kernel gives that column
+// in a larger batch: so an action never depends on how many observations were evaluated with it.
+TEST(Gemm, OneColumnGetsTheBitsOfTheSameColumnInABatch) {
+  Rng rng(22);
+  for (const Eigen::Index m : {16, 17, 40, 64, 256, 300}) {
+    for (const Eigen::Index k : {1, 11, 256}) {
+      const Matrix a = random_matrix(rng, m, k), b = random_matrix(rng, k, 9);
+      const Vector bias = random_matrix(rng, m, 1);
+      const Matrix post = random_matrix(rng, m, 9, -0.9, 0.9);
+      const Gemm batch(Gemm::Op::kNN, m, 9, k), one(Gemm::Op::kNN, m, 1, k);
+      ASSERT_TRUE(batch.splits());
+      Vector workspace(std::max(batch.workspace_size(), one.workspace_size()));
+      for (int kind = 0; kind < 3; ++kind) {
+        const Epilogue ep = kind == 0   ? Epilogue::bias_activation(Activation::kTanh, bias.data())
+                            : kind == 1 ? Epilogue::activation_grad(Activation::kElu, post)
+                                        : Epilogue::accumulate();
+        Matrix all = post, column = post.col(4);
+        batch.run(a, b, all, ep, workspace.data());
+        const Epilogue ep1 = kind == 1 ? Epilogue::activation_grad(Activation::kElu, post.col(4)) : ep;
+        one.run(a, b.col(4), column, ep1, workspace.data());
+        EXPECT_TRUE((column.array() == all.col(4).array()).all()) << "m=" << m << " k=" << k << " epilogue " << kind;
       }
     }
   }

@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <sstream>
 #include <string>
@@ -186,6 +187,34 @@ TEST(EsEnvCli, RandomAndFileRunsOfOneSeedStartAlike) {
   EXPECT_NE(lines_of(file_run.out)[1], lines_of(es_env("--env Hopper-v2 --seed 9 --random 0").out)[1]);
 }
 
+// Episode e of --random-policy is the --random rollout of seed + e, played to its end.
+TEST(EsEnvCli, RandomPolicyAveragesTheRandomRolloutsOfItsSeeds) {
+  const Outcome r = es_env("--env Hopper-v2 --seed 3 --random-policy 3");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::vector<std::string> lines = lines_of(r.out);
+  ASSERT_EQ(lines.size(), 2u) << r.out;
+  EXPECT_EQ(lines[0], "episodes,return_mean,return_std,length_mean");
+  std::vector<double> returns;
+  double steps = 0;
+  for (int seed : {3, 4, 5}) {
+    const auto rows = rows_of(es_env("--env Hopper-v2 --random 1000 --seed " + std::to_string(seed)));
+    double ret = 0;
+    for (size_t i = 1; i < rows.size(); ++i) ret += rows[i][12];
+    returns.push_back(ret);
+    steps += static_cast<double>(rows.size() - 1);
+  }
+  const double mean = (returns[0] + returns[1] + returns[2]) / 3;
+  double var = 0;
+  for (double x : returns) var += (x - mean) * (x - mean) / 3;
+  const std::vector<double> got = numbers_of(lines[1]);
+  ASSERT_EQ(got.size(), 4u);
+  EXPECT_EQ(got[0], 3.0);
+  EXPECT_NEAR(got[1], mean, 1e-5);
+  EXPECT_NEAR(got[2], std::sqrt(var), 1e-5);
+  EXPECT_NEAR(got[3], steps / 3, 0.05);
+  EXPECT_GT(std::sqrt(var), 0.0) << "three seeds, three different episodes";
+}
+
 // A refused run: a non-zero exit (not a crash), nothing on stdout, exactly one stderr line containing each part.
 void expect_error(const std::string& args, const std::vector<std::string>& parts) {
   SCOPED_TRACE("es-env " + args);
@@ -271,7 +300,9 @@ TEST(EsEnvCli, BadArgumentsAreOneLineEach) {
   expect_error("--env Ant-v4 --random 1", {"unknown env 'Ant-v4'", "known: Hopper-v2", "Ant-v3"});
   expect_error("--env Hopper-v2 --actions /nonexistent/es-rl/actions.txt",
                {"cannot open action file '/nonexistent/es-rl/actions.txt'"});
-  expect_error("--env Hopper-v2", {"--actions FILE, --random N or --serve"});
+  expect_error("--env Hopper-v2", {"--actions FILE, --random N, --random-policy N or --serve"});
+  expect_error("--env Hopper-v2 --random-policy 0", {"--random-policy must be 1 or more"});
+  expect_error("--env Hopper-v2 --random-policy 2 --random 5", {"excludes"});
   expect_error("--env Hopper-v2 --random 1 --actions x.txt", {"excludes"});
   expect_error("--env Hopper-v2 --random -3", {"--random must be 0 or more"});
   expect_error("--env Hopper-v2 --random 1.5", {"--random"});
@@ -290,7 +321,7 @@ TEST(EsEnvCli, HelpListsTheOptions) {
   const Outcome r = es_env("--help");
   EXPECT_EQ(r.exit_code, 0);
   for (const char* flag : {"--env", "--seed", "--actions", "--random", "--reset-noise", "--model-dir",
-                           "--contact-forces"}) {
+                           "--contact-forces", "--random-policy"}) {
     EXPECT_NE(r.out.find(flag), std::string::npos) << flag;
   }
 }
