@@ -3,12 +3,11 @@
 // bench/torch_peer.py); every case is warmed up, then --repeats rounds time each case once, interleaved, so a
 // change in the machine's load hits every case alike. One JSON line per case and round.
 //
-// --threads sets the learner's threads knob where this build of the library has one (Td3Config::threads, among
-// the shared settings make_agent hands on) and Eigen's own (which stays at 1 without OpenMP). threads_effective
-// is what the agent really got: 1 + the threads that building it started, counted in /proc/self/task.
+// --threads sets the learner's threads (Td3Config::threads, among the shared settings make_agent hands on).
+// threads_effective is what the agent really got: 1 + the threads that building it started, counted in
+// /proc/self/task.
 
 #include <CLI/CLI.hpp>
-#include <Eigen/Core>
 
 #include <algorithm>
 #include <filesystem>
@@ -74,14 +73,6 @@ double gflop_per_update(const es::TrainConfig& c, int obs_dim, int act_dim) {
   return (critics_step + actor_step / c.td3.policy_delay) * 1e-9;
 }
 
-// Sets every threads knob this build has. The learner's is looked up at compile time, so the bench builds
-// against a library with or without it.
-template <class AgentConfig>
-void set_threads(AgentConfig& config, int threads) {
-  if constexpr (requires { config.threads = threads; }) config.threads = threads;
-  Eigen::setNbThreads(threads);
-}
-
 int64_t process_threads() {
   return std::distance(std::filesystem::directory_iterator("/proc/self/task"), std::filesystem::directory_iterator());
 }
@@ -122,11 +113,11 @@ int main(int argc, char** argv) {
     es::Rng rng(0);
     for (const std::string& text : case_texts) {
       Setup s{.c = parse_case(text)};
-      set_threads(s.c.config.td3, threads);
+      s.c.config.td3.threads = threads;
       const std::vector<double> low(s.c.act_dim, -1.0), high(s.c.act_dim, 1.0);
       const int64_t before = process_threads();
       s.agent = es::make_agent(s.c.config, s.c.obs_dim, es::ActionBox(low, high));
-      s.threads_effective = std::max<int64_t>(Eigen::nbThreads(), 1 + process_threads() - before);
+      s.threads_effective = 1 + process_threads() - before;  // the caller and the pool's workers
       fill_random(&s.batch, s.c.obs_dim, s.c.act_dim, s.c.config.batch_size, rng);
       setups.push_back(std::move(s));
     }
