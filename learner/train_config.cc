@@ -1,5 +1,6 @@
 #include "learner/train_config.h"
 
+#include <cmath>
 #include <stdexcept>
 
 namespace es {
@@ -87,7 +88,17 @@ void finalize(TrainConfig& c) {
   require(c.buffer_size >= c.batch_size, "--buffer-size must hold at least one batch");
   require(c.log_every > 0, "--log-every must be positive");
   require(c.checkpoint_every >= 0, "--checkpoint-every must be non-negative");
-  require(c.exploration.noise_std >= 0, "--expl-noise must be non-negative");
+  // Written so that NaN fails each test: every comparison with it is false.
+  require(std::isfinite(c.exploration.noise_std) && c.exploration.noise_std >= 0,
+          "--expl-noise must be a finite number >= 0");
+  require(std::isfinite(c.td3.actor_lr) && c.td3.actor_lr > 0, "--actor-lr must be a finite number > 0");
+  require(std::isfinite(c.td3.critic_lr) && c.td3.critic_lr > 0, "--critic-lr must be a finite number > 0");
+  require(c.td3.gamma >= 0 && c.td3.gamma <= 1, "--gamma must be in [0, 1]");
+  require(c.td3.tau >= 0 && c.td3.tau <= 1, "--tau must be in [0, 1]");
+  require(std::isfinite(c.td3.policy_noise) && c.td3.policy_noise >= 0, "--policy-noise must be a finite number >= 0");
+  require(std::isfinite(c.td3.noise_clip) && c.td3.noise_clip >= 0, "--noise-clip must be a finite number >= 0");
+  require(std::isfinite(c.sac.alpha_lr) && c.sac.alpha_lr > 0, "--alpha-lr must be a finite number > 0");
+  require(std::isfinite(c.sac.target_entropy), "--target-entropy must be finite");
   const AlgoDefaults d = algo_defaults(c.algo);
   if (c.td3.critics == 0) c.td3.critics = d.critics;
   if (c.td3.policy_delay == 0) c.td3.policy_delay = d.policy_delay;
@@ -98,12 +109,12 @@ void finalize(TrainConfig& c) {
   require(c.exploration.start_steps >= 0, "--start-steps must be non-negative");
   require(c.updates_per_step > 0, "--utd must be positive");
   require(c.td3.critics >= 2 && c.td3.critics <= 64, "--critics must be between 2 and 64");
-  require(c.td3.es.alpha >= 0, "--es-alpha must be non-negative");
+  require(std::isfinite(c.td3.es.alpha) && c.td3.es.alpha >= 0, "--es-alpha must be a finite number >= 0");
   require(c.td3.policy_delay > 0, "--policy-delay must be positive");
   require(c.td3.threads >= 1, "--threads must be at least 1");
   require(c.sac.target_subset == 0 || (c.sac.target_subset >= 2 && c.sac.target_subset <= c.td3.critics),
           "--target-subset must be 0 (all) or between 2 and --critics");
-  require(c.sac.initial_alpha > 0, "--initial-alpha must be positive");
+  require(std::isfinite(c.sac.initial_alpha) && c.sac.initial_alpha > 0, "--initial-alpha must be a finite number > 0");
   // A resumed run lives where it was found, even if its config.toml names the directory it was first given.
   if (!c.resume.empty()) c.run_dir = c.resume;
   if (c.run_dir.empty()) c.run_dir = "runs/" + c.env + "-" + c.algo + "-s" + std::to_string(c.seed);

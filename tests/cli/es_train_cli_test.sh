@@ -14,7 +14,7 @@ expect_error() {
   local rc=$?
   local lines
   lines=$(grep -c . "$tmp/err")
-  if [ $rc -eq 0 ] || [ $rc -ge 124 ] || [ "$lines" -ne 1 ] || ! grep -qi -- "$needle" "$tmp/err"; then
+  if [ $rc -eq 0 ] || [ $rc -ge 124 ] || [ "$lines" -ne 1 ] || ! grep -qiF -- "$needle" "$tmp/err"; then
     echo "FAIL: es-train $* -> rc=$rc, $lines stderr lines (want 1 containing '$needle'):"
     sed 's/^/    /' "$tmp/err"
     failures=$((failures + 1))
@@ -36,7 +36,11 @@ expect_error "ppo" --algo ppo --run-dir "$tmp/r8"
 expect_error "no run there" --resume "$tmp/never-ran"
 expect_error "missing.toml" --config "$tmp/missing.toml" --run-dir "$tmp/r9"
 expect_error "--threads must be at least 1" --threads 0 --run-dir "$tmp/r10"
-for d in r5 r6 r7 r8; do
+expect_error "--gamma must be in [0, 1]" --gamma nan --run-dir "$tmp/r11"
+expect_error "--es-alpha must be a finite number >= 0" --es-alpha nan --run-dir "$tmp/r12"
+expect_error "--actor-lr must be a finite number > 0" --actor-lr -0.001 --run-dir "$tmp/r13"
+expect_error "tau" --tau 2 --run-dir "$tmp/r14"
+for d in r5 r6 r7 r8 r11 r12 r13 r14; do
   if [ -e "$tmp/$d" ]; then echo "FAIL: a refused run left $tmp/$d behind"; failures=$((failures + 1)); fi
 done
 
