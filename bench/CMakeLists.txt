@@ -3,7 +3,7 @@ add_executable(learner_bench learner_bench.cc)
 target_link_libraries(learner_bench PRIVATE es_learner)
 
 add_executable(actor_bench actor_bench.cc)
-target_link_libraries(actor_bench PRIVATE es_learner)
+target_link_libraries(actor_bench PRIVATE es_actor_net es_learner)
 
 add_executable(replay_bench replay_bench.cc)
 target_link_libraries(replay_bench PRIVATE es_learner_net)

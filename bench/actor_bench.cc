@@ -9,18 +9,23 @@
 // the actor's own trajectories again — the states its episodes started from and the controls it applied, as
 // recorded while it warmed up — with the physics alone: exactly the work an actor cannot avoid. Rounds interleave
 // the modes; one JSON line per env, mode and round.
-// (Sending to a real es-replay is measured by replay_bench watch-actor with the real es-actor.)
+// With --replay (one env), a fourth mode, actor_sent, steps the same ActorLoop into es-actor's ReplaySink, sending
+// every batch over ZeroMQ to the es-replay there and reading its acks: es-actor's loop less its weight polling,
+// timed in the same rounds as the raw rollouts, so a change in the machine's speed hits every mode alike.
 
 #include <mujoco/mujoco.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
 
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <atomic>
 #include <map>
 #include <memory>
 #include <vector>
 
 #include "actor/actor_loop.h"
+#include "actor/replay_sink.h"
 #include "bench/bench_util.h"
 #include "common/env/mujoco_env.h"
 #include "learner/agent_factory.h"
@@ -166,8 +171,14 @@ int main(int argc, char** argv) {
   app.add_option("--repeats", repeats, "Rounds")->capture_default_str();
   app.add_option("--transitions-per-message", transitions_per_message, "The actor's batch (es-actor's default)")
       ->capture_default_str();
+  std::string replay;
+  app.add_option("--replay", replay, "es-replay's actor endpoint: also time the actor sending there (one --env)");
   CLI11_PARSE(app, argc, argv);
   try {
+    if (!replay.empty() && envs.size() != 1) throw std::invalid_argument("--replay takes exactly one --env");
+    zmq::context_t context(1);
+    const std::atomic<bool> stop{false};
+    std::unique_ptr<es::ReplaySink> replay_sink;
     struct Setup {
       std::string env;
       std::unique_ptr<Trajectories> trajectories;
@@ -204,6 +215,17 @@ int main(int argc, char** argv) {
         steps_in_episodes = s.actor->steps();
       };
       s.actor_n = es::bench::calibrate(act, seconds);
+      if (!replay.empty()) {
+        replay_sink = std::make_unique<es::ReplaySink>(
+            context, replay,
+            es::wire::Identity{.role = es::wire::ROLE_ACTOR, .peer_id = "bench-actor", .env_id = id,
+                               .obs_dim = spec.obs_dim, .act_dim = spec.act_dim, .algo = config.algo},
+            es::ReplaySinkOptions{}, spdlog::stderr_color_mt("bench-actor"), stop);
+        replay_sink->connect();
+        replay_sink->set_policy_version(1);
+        auto send = [&] { s.actor->step(*replay_sink); };
+        es::bench::calibrate(send, seconds);  // past the connection's first-message costs
+      }
       recorder.recording = false;
       // The episode running at the end is cut short: replayed, it would restart sooner than the actor's do.
       if (s.trajectories->episodes.size() > 1) s.trajectories->episodes.pop_back();
@@ -235,6 +257,11 @@ int main(int argc, char** argv) {
             .add("steps_per_s", replayed_rate)
             .print();
         es::bench::JsonLine().add("env", s.env).add("mode", "actor_noop").add("steps_per_s", actor_rate).print();
+        if (replay_sink) {
+          auto send = [&] { s.actor->step(*replay_sink); };
+          const double sent_rate = static_cast<double>(s.actor_n) / es::bench::time_loop(send, s.actor_n);
+          es::bench::JsonLine().add("env", s.env).add("mode", "actor_sent").add("steps_per_s", sent_rate).print();
+        }
       }
     }
     return 0;

@@ -7,8 +7,9 @@ Sections (each figure is a median of several repeats, or of several windows of o
             (bench/torch_peer.py, Debian's python3-torch, best of 1/2 threads and two critic layouts), alternated
             round by round so a change in the machine's load hits both alike; the ratio C++ / peer-best
   es        ES overhead: TD3 at α = 0.2 vs α = 0, same K (short runs alternating in one process, paired)
-  actor     ActorLoop env steps/s (no-op sink, bench/actor_bench) and the real es-actor sending to a real
-            es-replay (bench/replay_bench watch-actor), each against a raw MuJoCo rollout of the same model
+  actor     ActorLoop env steps/s (bench/actor_bench), into a no-op sink and sending through es-actor's ReplaySink
+            to a real es-replay, in the same rounds as raw MuJoCo rollouts of the same model (random controls, and
+            the actor's own recorded ones)
   replay    es-replay over loopback: ingest with 1/2/4 connections, learner sampling, p50/p99 latency of a
             256-batch, bytes per stored transition
   e2e       deploy/es-launch with 1 and 2 actors: env steps/s, updates/s, weight lag (from fleet.csv)
@@ -38,9 +39,9 @@ PEER_PYTHON = "/usr/bin/python3"  # Debian's, which has python3-torch (a pyenv p
 # (≤ 15 min) is the measurement.
 PROFILES = {
     "full": {"learner_s": 0.6, "rounds": 5, "peer2_rounds": 3, "es_s": 0.1, "es_pairs": 12, "actor_s": 1.0,
-             "sent_s": 6, "replay_s": 1.0, "e2e_s": 60, "train_steps": 35000},
+             "replay_s": 1.0, "e2e_s": 60, "train_steps": 35000},
     "quick": {"learner_s": 0.25, "rounds": 2, "peer2_rounds": 1, "es_s": 0.1, "es_pairs": 8, "actor_s": 0.3,
-              "sent_s": 2, "replay_s": 0.4, "e2e_s": 10, "train_steps": 27000},
+              "replay_s": 0.4, "e2e_s": 10, "train_steps": 27000},
 }
 DIMS = {"Hopper": (11, 3), "Humanoid": (376, 17)}
 LEARNER_CONFIGS = [("td3", 2), ("td3", 5), ("td3", 10), ("sac", 2)]
@@ -220,31 +221,21 @@ def replay_cmd(env, actor_port, learner_port, capacity):
 
 
 def actor(p, tmp):
-    lines = run_json([bin_path("bench/actor_bench"), "--seconds", str(p["actor_s"]), "--repeats", str(p["rounds"])]
-                     + [a for e in ENVS for a in ("--env", e)])
     out = []
     for env in ENVS:
-        log(f"actor: es-actor -> es-replay, {env}")
-        actor_port, learner_port, weights_port = free_ports(3)
+        log(f"actor: ActorLoop, and sending to es-replay, vs raw rollouts, {env}")
+        actor_port, learner_port = free_ports(2)
         with spawned(replay_cmd(env, actor_port, learner_port, 1_000_000), os.path.join(tmp, f"replay-{env}.log")):
-            watch = subprocess.Popen(
-                [bin_path("bench/replay_bench"), "watch-actor", "--env", env, "--replay",
-                 f"tcp://127.0.0.1:{learner_port}", "--weights-bind", f"tcp://127.0.0.1:{weights_port}",
-                 "--seconds", str(p["sent_s"])], stdout=subprocess.PIPE, text=True)
-            with spawned([bin_path("actor/es-actor"), "--env", env, "--replay", f"tcp://127.0.0.1:{actor_port}",
-                          "--learner", f"tcp://127.0.0.1:{weights_port}"], os.path.join(tmp, f"actor-{env}.log")):
-                stdout, _ = watch.communicate(timeout=120 + p["sent_s"])
-        if watch.returncode != 0:
-            raise RuntimeError(f"replay_bench watch-actor failed for {env}")
-        sent = [json.loads(l)["steps_per_s"] for l in stdout.splitlines() if l.startswith("{")]
-        raw = median([l["steps_per_s"] for l in lines if l["env"] == env and l["mode"] == "raw"])
-        replayed = median([l["steps_per_s"] for l in lines if l["env"] == env and l["mode"] == "raw_actor_trajectories"])
-        noop = median([l["steps_per_s"] for l in lines if l["env"] == env and l["mode"] == "actor_noop"])
-        episode = next(l["steps"] for l in lines if l["env"] == env and l["mode"] == "episode_steps")
-        out.append({"env": env, "raw_steps_per_s": raw, "raw_actor_trajectories_steps_per_s": replayed,
-                    "actor_noop_steps_per_s": noop, "sent_ratio_same_controls": median(sent) / replayed,
-                    "es_actor_steps_per_s": median(sent), "noop_ratio": noop / raw, "sent_ratio": median(sent) / raw,
-                    "raw_episode_steps": episode})
+            lines = run_json([bin_path("bench/actor_bench"), "--env", env, "--seconds", str(p["actor_s"]),
+                              "--repeats", str(p["rounds"]), "--replay", f"tcp://127.0.0.1:{actor_port}"])
+        rate = {mode: median([l["steps_per_s"] for l in lines if l["mode"] == mode])
+                for mode in ("raw", "raw_actor_trajectories", "actor_noop", "actor_sent")}
+        out.append({"env": env, "raw_steps_per_s": rate["raw"],
+                    "raw_actor_trajectories_steps_per_s": rate["raw_actor_trajectories"],
+                    "actor_noop_steps_per_s": rate["actor_noop"], "actor_sent_steps_per_s": rate["actor_sent"],
+                    "sent_ratio": rate["actor_sent"] / rate["raw"],
+                    "sent_ratio_same_controls": rate["actor_sent"] / rate["raw_actor_trajectories"],
+                    "raw_episode_steps": next(l["steps"] for l in lines if l["mode"] == "episode_steps")})
     return out
 
 
@@ -388,11 +379,11 @@ def report(info, profile, res):
         lines += ["", "Actor env steps/s vs a raw MuJoCo rollout (frame skip, obs copy, resets at the actor's episode "
                   "length): 'raw' with uniform random controls, 'raw same' stepping the actor's own recorded start "
                   "states and controls (the physics the actor cannot avoid)",
-                  f"  {'env':<16}{'raw':>9}{'raw same':>10}{'ActorLoop':>11}{'es-actor->es-replay':>21}"
+                  f"  {'env':<16}{'raw':>9}{'raw same':>10}{'ActorLoop':>11}{'sending to es-replay':>22}"
                   f"{'/raw':>7}{'/same':>7}"]
         for a in res["actor"]:
             lines.append(f"  {a['env']:<16}{a['raw_steps_per_s']:>9.0f}{a['raw_actor_trajectories_steps_per_s']:>10.0f}"
-                         f"{a['actor_noop_steps_per_s']:>11.0f}{a['es_actor_steps_per_s']:>21.0f}"
+                         f"{a['actor_noop_steps_per_s']:>11.0f}{a['actor_sent_steps_per_s']:>22.0f}"
                          f"{100 * a['sent_ratio']:>6.0f}%{100 * a['sent_ratio_same_controls']:>6.0f}%  " +
                          check(f"actor {a['env']} (sending included) / raw", f"{100 * a['sent_ratio']:.0f} %",
                                ">=90 %", a["sent_ratio"] >= ACTOR_MIN_RATIO))

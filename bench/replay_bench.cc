@@ -5,8 +5,6 @@
 //                 window) sending one random batch over and over: transitions/s acknowledged, summed
 //   sample        a learner (ReplaySource, es-learner's prefetch) drawing batches: transitions/s; then one
 //                 request at a time on its own connection: p50/p99 request-to-decoded-batch latency
-//   watch-actor   publishes a policy (WeightPublisher, learner updates 1) to a real es-actor, so it acts with
-//                 inference and noise, and reads its env steps from the replay's stats: steps/s per window
 // One JSON line per measurement.
 
 #include <spdlog/sinks/stdout_color_sinks.h>
@@ -20,11 +18,8 @@
 
 #include "actor/replay_sink.h"
 #include "bench/bench_util.h"
-#include "common/policy.h"
-#include "learner/agent_factory.h"
 #include "learner/replay_source.h"
 #include "learner/train_config.h"
-#include "learner/weight_publisher.h"
 
 namespace {
 
@@ -166,54 +161,6 @@ void sample(const Common& c, int batch_size, int prefetch, int latency_requests)
       .print();
 }
 
-void watch_actor(const Common& c, const std::string& weights_bind, double window_s) {
-  zmq::context_t context(1);
-  const auto log = make_log();
-  es::TrainConfig config;  // TD3's acting network, as es-learner would publish it
-  config.env = c.env;
-  es::finalize(config);
-  const es::env::EnvSpec spec = es::env::make_env(c.env)->spec();
-  const auto agent = es::make_agent(config, spec.obs_dim, es::ActionBox(spec.action_low, spec.action_high));
-  es::WeightPublisher publisher(context, weights_bind, identity(c, es::wire::ROLE_LEARNER, "bench-publisher"),
-                                es::layer_widths(agent->policy_spec()), log);
-  const auto params = agent->policy_params();
-  // learner_updates > 0: es-actor acts with these weights instead of at random.
-  publisher.publish(1, 1, {params.data(), static_cast<size_t>(params.size())});
-  OneAtATime client(context, c, "bench-watch", log);
-
-  // The actor's env steps as the replay last heard them; nullopt until it reports steps with the policy.
-  const auto actor_steps = [&]() -> std::optional<uint64_t> {
-    publisher.poll();
-    const es::wire::SampleReply* reply = client.request(1);
-    if (reply == nullptr) return std::nullopt;
-    for (const es::wire::ActorStats& a : reply->stats().actors())
-      if (a.policy_version() > 0 && a.env_steps() > 0) return a.env_steps();
-    return std::nullopt;
-  };
-  const auto wait_start = Clock::now();
-  std::optional<uint64_t> steps;
-  while (!(steps = actor_steps())) {
-    if (seconds_since(wait_start) > 60) throw std::runtime_error("no actor acting with the policy within 60 s");
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // past the actor's first-step costs
-  auto t0 = Clock::now();
-  uint64_t s0 = actor_steps().value_or(*steps);
-  for (const auto start = t0; seconds_since(start) < c.seconds;) {
-    std::this_thread::sleep_for(std::chrono::duration<double>(window_s));
-    const std::optional<uint64_t> s = actor_steps();
-    if (!s) throw std::runtime_error("the actor vanished from the replay's stats");
-    const auto t = Clock::now();
-    es::bench::JsonLine()
-        .add("mode", "actor_sent")
-        .add("env", c.env)
-        .add("steps_per_s", static_cast<double>(*s - s0) / std::chrono::duration<double>(t - t0).count())
-        .print();
-    t0 = t;
-    s0 = *s;
-  }
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -222,8 +169,6 @@ int main(int argc, char** argv) {
   Common c;
   int actors = 1, per_message = 16, window = es::ReplaySinkOptions{}.window, batch_size = 256, prefetch = 4,
       latency_requests = 1000;
-  std::string weights_bind;
-  double window_s = 1.0;
   const auto common = [&](CLI::App* sub, const char* endpoint_help) {
     sub->add_option("--replay", c.endpoint, endpoint_help)->required();
     sub->add_option("--env", c.env, "Env id (dimensions)")->capture_default_str();
@@ -239,15 +184,10 @@ int main(int argc, char** argv) {
   out->add_option("--batch-size", batch_size, "Transitions per request")->capture_default_str();
   out->add_option("--prefetch", prefetch, "Requests in flight while sampling")->capture_default_str();
   out->add_option("--latency-requests", latency_requests, "Requests timed one at a time")->capture_default_str();
-  CLI::App* watch = app.add_subcommand("watch-actor", "Publish weights to es-actor and time its env steps");
-  common(watch, "es-replay's learner endpoint");
-  watch->add_option("--weights-bind", weights_bind, "Endpoint the weight publisher binds")->required();
-  watch->add_option("--window-s", window_s, "Seconds per reported window")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   try {
     if (*in) ingest(c, actors, per_message, window);
     if (*out) sample(c, batch_size, prefetch, latency_requests);
-    if (*watch) watch_actor(c, weights_bind, window_s);
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "replay_bench: error: %s\n", e.what());
