@@ -20,8 +20,10 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <map>
 #include <memory>
+#include <thread>
 #include <vector>
 
 #include "actor/actor_loop.h"
@@ -153,6 +155,8 @@ class FixedWeights final : public es::PolicySource {
   std::vector<float> params_;
 };
 
+constexpr std::chrono::seconds kConnectWait{30};
+
 class NullSink final : public es::TransitionSink {
  public:
   void add(const es::TransitionBatch&) override {}
@@ -177,7 +181,7 @@ int main(int argc, char** argv) {
   try {
     if (!replay.empty() && envs.size() != 1) throw std::invalid_argument("--replay takes exactly one --env");
     zmq::context_t context(1);
-    const std::atomic<bool> stop{false};
+    std::atomic<bool> stop{false};
     std::unique_ptr<es::ReplaySink> replay_sink;
     struct Setup {
       std::string env;
@@ -221,7 +225,17 @@ int main(int argc, char** argv) {
             es::wire::Identity{.role = es::wire::ROLE_ACTOR, .peer_id = "bench-actor", .env_id = id,
                                .obs_dim = spec.obs_dim, .act_dim = spec.act_dim, .algo = config.algo},
             es::ReplaySinkOptions{}, spdlog::stderr_color_mt("bench-actor"), stop);
-        replay_sink->connect();
+        {
+          // connect() waits for as long as it takes, as es-actor should; a benchmark gives up after kConnectWait.
+          std::jthread deadline([&](std::stop_token connected) {
+            for (auto t = std::chrono::steady_clock::now(); std::chrono::steady_clock::now() - t < kConnectWait;)
+              if (connected.stop_requested()) return;
+              else std::this_thread::sleep_for(std::chrono::milliseconds(50));
+            stop = true;
+          });
+          replay_sink->connect();
+        }
+        if (stop) throw std::runtime_error("--replay " + replay + ": no es-replay accepted this actor within 30 s");
         replay_sink->set_policy_version(1);
         auto send = [&] { s.actor->step(*replay_sink); };
         es::bench::calibrate(send, seconds);  // past the connection's first-message costs
