@@ -275,8 +275,7 @@ void Gemm::run(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>
   }
 #endif
   if (vector_) {
-    if (part == 0 && k_ > 0) run_vector(a, b, c, ep);
-    else if (part == 0) run_eigen(a, b, c, ep, workspace);
+    if (part == 0) run_vector(a, b, c, ep);  // at depth 0 the chains are empty: the epilogue of zero
     return;
   }
   if (!blocked_) {
