@@ -1,27 +1,55 @@
 #include "actor/actor_loop.h"
 
 #include <algorithm>
+#include <stdexcept>
+#include <string>
 
 namespace es {
 
+namespace {
+
+std::vector<std::unique_ptr<env::Env>> one(std::unique_ptr<env::Env> env) {
+  std::vector<std::unique_ptr<env::Env>> envs;
+  envs.push_back(std::move(env));
+  return envs;
+}
+
+}  // namespace
+
 ActorLoop::ActorLoop(std::unique_ptr<env::Env> env, Policy policy, ExplorationConfig exploration, uint64_t seed,
                      int batch_size)
-    : env_(std::move(env)),
+    : ActorLoop(one(std::move(env)), std::move(policy), exploration, seed, batch_size) {}
+
+ActorLoop::ActorLoop(std::vector<std::unique_ptr<env::Env>> envs, Policy policy, ExplorationConfig exploration,
+                     uint64_t seed, int batch_size)
+    : obs_dim_(envs.empty() || !envs.front() ? 0 : envs.front()->spec().obs_dim),
+      act_dim_(envs.empty() || !envs.front() ? 0 : envs.front()->spec().act_dim),
       policy_(std::move(policy)),
       exploration_(exploration),
       rng_(seed),
-      batch_size_(batch_size),
-      obs_(env_->spec().obs_dim),
-      next_obs_(env_->spec().obs_dim),
-      action_(env_->spec().act_dim) {
-  pending_.resize(env_->spec().obs_dim, env_->spec().act_dim, batch_size_);
-  begin_episode();
+      batch_size_(batch_size) {
+  if (envs.empty()) throw std::invalid_argument("actor: needs at least one env");
+  for (const auto& env : envs) {
+    if (!env || env->spec().id != envs.front()->spec().id)
+      throw std::invalid_argument("actor: every env must be the same task");
+  }
+  const int n = static_cast<int>(envs.size());
+  if (batch_size_ < 1 || batch_size_ % n != 0)
+    throw std::invalid_argument("actor: transitions per message (" + std::to_string(batch_size_) +
+                                ") must be a positive multiple of the envs (" + std::to_string(n) + ")");
+  for (auto& env : envs) slots_.push_back({.env = std::move(env)});
+  obs_.resize(static_cast<size_t>(n * obs_dim_));
+  next_obs_.resize(obs_.size());
+  action_.resize(static_cast<size_t>(n * act_dim_));
+  ends_.reserve(static_cast<size_t>(n));
+  pending_.resize(obs_dim_, act_dim_, batch_size_);
+  for (int e = 0; e < n; ++e) begin_episode(e);
 }
 
-void ActorLoop::begin_episode() {
-  env_->reset(rng_, obs_);
-  episode_return_ = 0.0;
-  episode_length_ = 0;
+void ActorLoop::begin_episode(int e) {
+  slots_[static_cast<size_t>(e)].env->reset(rng_, obs(e));
+  slots_[static_cast<size_t>(e)].episode_return = 0.0;
+  slots_[static_cast<size_t>(e)].episode_length = 0;
 }
 
 bool ActorLoop::sync(PolicySource& source) {
@@ -32,48 +60,55 @@ bool ActorLoop::sync(PolicySource& source) {
   return true;
 }
 
-void ActorLoop::choose_action() {
+void ActorLoop::choose_actions() {
   const ActionBox& box = policy_.box();
+  const int n = num_envs();
   if (steps_ < exploration_.start_steps || policy_version_ == 0) {
-    for (int i = 0; i < box.dim(); ++i) action_[i] = rng_.uniform(box.low[i], box.high[i]);
+    for (int e = 0; e < n; ++e)
+      for (int i = 0; i < box.dim(); ++i) action(e)[i] = rng_.uniform(box.low[i], box.high[i]);
     return;
   }
   if (policy_.head() == PolicyHead::kTanhGaussian) {
-    policy_.sample(obs_, rng_, action_);  // a stochastic policy explores by itself
+    policy_.sample(obs_, n, rng_, action_);  // a stochastic policy explores by itself
     return;
   }
-  policy_.act(obs_, action_);
-  for (int i = 0; i < box.dim(); ++i) {
-    const double noisy = action_[i] + rng_.normal() * exploration_.noise_std * box.half_range[i];
-    action_[i] = std::clamp(noisy, static_cast<double>(box.low[i]), static_cast<double>(box.high[i]));
-  }
+  policy_.act(obs_, n, action_);
+  for (int e = 0; e < n; ++e)
+    for (int i = 0; i < box.dim(); ++i) {
+      const double noisy = action(e)[i] + rng_.normal() * exploration_.noise_std * box.half_range[i];
+      action(e)[i] = std::clamp(noisy, static_cast<double>(box.low[i]), static_cast<double>(box.high[i]));
+    }
 }
 
-std::optional<EpisodeEnd> ActorLoop::step(TransitionSink& sink) {
-  choose_action();
-  const env::StepResult result = env_->step(action_, next_obs_);
-  ++steps_;
-  ++episode_length_;
-  episode_return_ += result.reward;
+std::span<const EpisodeEnd> ActorLoop::step(TransitionSink& sink) {
+  choose_actions();
+  ends_.clear();
+  for (int e = 0; e < num_envs(); ++e) {
+    Slot& slot = slots_[static_cast<size_t>(e)];
+    const env::StepResult result = slot.env->step(action(e), next_obs(e));
+    ++steps_;
+    ++slot.episode_length;
+    slot.episode_return += result.reward;
 
-  const Eigen::Index c = pending_count_++;
-  for (size_t i = 0; i < obs_.size(); ++i) {
-    pending_.obs(i, c) = static_cast<float>(obs_[i]);
-    pending_.next_obs(i, c) = static_cast<float>(next_obs_[i]);
-  }
-  for (size_t i = 0; i < action_.size(); ++i) pending_.action(i, c) = static_cast<float>(action_[i]);
-  pending_.reward(c) = static_cast<float>(result.reward);
-  pending_.terminated(c) = result.terminated ? 1.0f : 0.0f;
-  pending_.truncated(c) = result.truncated ? 1.0f : 0.0f;
-  if (pending_count_ == batch_size_) flush(sink);
+    const Eigen::Index c = pending_count_++;
+    for (int i = 0; i < obs_dim_; ++i) {
+      pending_.obs(i, c) = static_cast<float>(obs(e)[i]);
+      pending_.next_obs(i, c) = static_cast<float>(next_obs(e)[i]);
+    }
+    for (int i = 0; i < act_dim_; ++i) pending_.action(i, c) = static_cast<float>(action(e)[i]);
+    pending_.reward(c) = static_cast<float>(result.reward);
+    pending_.terminated(c) = result.terminated ? 1.0f : 0.0f;
+    pending_.truncated(c) = result.truncated ? 1.0f : 0.0f;
+    if (pending_count_ == batch_size_) flush(sink);
 
-  if (!result.terminated && !result.truncated) {
-    std::swap(obs_, next_obs_);
-    return std::nullopt;
+    if (!result.terminated && !result.truncated) {
+      std::ranges::copy(next_obs(e), obs(e).begin());
+      continue;
+    }
+    ends_.push_back({slot.episode_return, slot.episode_length, result.terminated});
+    begin_episode(e);
   }
-  const EpisodeEnd end{episode_return_, episode_length_, result.terminated};
-  begin_episode();
-  return end;
+  return ends_;
 }
 
 void ActorLoop::flush(TransitionSink& sink) {
@@ -103,7 +138,7 @@ void ActorLoop::load(BinaryReader& r) {
   steps_ = r.pod<int64_t>("actor steps");
   rng_.load(r);
   pending_count_ = 0;
-  begin_episode();
+  for (int e = 0; e < num_envs(); ++e) begin_episode(e);
 }
 
 }  // namespace es

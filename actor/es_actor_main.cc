@@ -1,4 +1,4 @@
-// es-actor: one actor of a distributed run. It steps its own env with the newest weights es-learner published
+// es-actor: one actor of a distributed run. It steps its own env (or --envs of them in turn) with the newest weights es-learner published
 // and sends its transitions to es-replay, until SIGTERM (or --max-steps). It takes the same training flags as
 // every process of the run (es-launch passes them all alike) and uses those that concern acting: env, model,
 // seed and exploration noise. Its policy's shape comes with the weights, so it needs no --hidden.
@@ -31,6 +31,9 @@ struct ActorFlags {
   // lag were measured; a fixed window of 4 gave ~185), and on loopback or a LAN the extra messages cost nothing
   // that shows.
   int transitions_per_message = 16;
+  // Envs stepped in turn, with one batched policy forward pass per round: the weights are read from memory once
+  // per round instead of once per env step.
+  int envs = 1;
   int64_t max_steps = 0;
   double replay_timeout_s = 5;
   double status_every_s = 10;
@@ -47,6 +50,9 @@ void add_actor_flags(CLI::App& app, ActorFlags& f) {
       ->capture_default_str()->check(CLI::Range(1, 64));
   app.add_option("--transitions-per-message", f.transitions_per_message, "Transitions per Transitions message")
       ->capture_default_str()->check(CLI::Range(1, 4096));
+  app.add_option("--envs", f.envs, "Envs this actor steps in turn, acting for all of them in one forward pass "
+                 "(--transitions-per-message must be a multiple)")
+      ->capture_default_str()->check(CLI::Range(1, 256));
   app.add_option("--max-steps", f.max_steps, "Stop after this many env steps (0: run until SIGTERM)")
       ->capture_default_str()->check(CLI::NonNegativeNumber);
   app.add_option("--replay-timeout", f.replay_timeout_s, "Seconds without an ack before the replay is presumed gone")
@@ -70,8 +76,9 @@ int main(int argc, char** argv) {
   try {
     const std::atomic<bool>& stop = es::stop_on_signals();
     zmq::context_t context(1);
-    auto env = es::env::make_env(config.env, es::env_options(config));
-    const es::env::EnvSpec spec = env->spec();
+    std::vector<std::unique_ptr<es::env::Env>> envs;
+    for (int i = 0; i < flags.envs; ++i) envs.push_back(es::env::make_env(config.env, es::env_options(config)));
+    const es::env::EnvSpec spec = envs.front()->spec();
     const es::wire::Identity me{.role = es::wire::ROLE_ACTOR,
                                 .peer_id = peer_id,
                                 .env_id = config.env,
@@ -79,7 +86,7 @@ int main(int argc, char** argv) {
                                 .act_dim = spec.act_dim,
                                 .algo = config.algo};
     es::ReplaySink sink(context, flags.replay, me,
-                        {.window = flags.window, .connection = {.silence_s = flags.replay_timeout_s}}, log, stop);
+                        {.window = flags.window, .envs = flags.envs, .connection = {.silence_s = flags.replay_timeout_s}}, log, stop);
     es::WeightSubscriber weights(context, flags.learner, me, log);
     log->info("{} on {}: transitions to es-replay at {}, weights from es-learner at {}", peer_id, config.env,
               flags.replay, flags.learner);
@@ -91,7 +98,7 @@ int main(int argc, char** argv) {
 
     es::ExplorationConfig exploration = config.exploration;
     exploration.start_steps = 0;  // random until trained weights arrive (see the top of this file)
-    es::ActorLoop actor(std::move(env),
+    es::ActorLoop actor(std::move(envs),
                         es::Policy(es::policy_spec_from_widths(weights.layer_widths(), spec.act_dim),
                                    es::ActionBox(spec.action_low, spec.action_high)),
                         exploration, es::Rng::derive(config.seed, kActorStreams + flags.actor_id).next_u64(),
@@ -114,9 +121,9 @@ int main(int argc, char** argv) {
         weights.poll();
         if (weights.learner_updates() > 0 && actor.sync(weights)) sink.set_policy_version(actor.policy_version());
       }
-      if (const auto end = actor.step(sink)) {
+      for (const es::EpisodeEnd& end : actor.step(sink)) {
         ++episodes;
-        last_return = end->episode_return;
+        last_return = end.episode_return;
       }
       if (std::chrono::steady_clock::now() >= next_status) {
         status();

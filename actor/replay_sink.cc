@@ -18,8 +18,10 @@ ReplaySink::ReplaySink(zmq::context_t& context, std::string endpoint, const wire
       options_(options),
       log_(std::move(log)),
       stop_(stop),
-      window_(options.window) {
+      window_(options.window),
+      open_(static_cast<size_t>(std::max(options.envs, 1))) {
   if (options_.window < 1) throw std::invalid_argument("--window must be at least 1");
+  if (options_.envs < 1) throw std::invalid_argument("--envs must be at least 1");
 }
 
 void ReplaySink::connect() {
@@ -65,16 +67,16 @@ void ReplaySink::on_ack(const wire::InsertAck& ack) {
 void ReplaySink::add_episodes(const TransitionBatch& b, wire::Transitions* msg) {
   msg->clear_episodes();
   for (Eigen::Index i = 0; i < b.size(); ++i) {
-    episode_return_ += b.reward(i);
-    ++episode_length_;
+    OpenEpisode& open = open_[static_cast<size_t>(transitions_seen_++ % options_.envs)];
+    open.episode_return += b.reward(i);
+    ++open.length;
     const bool terminated = b.terminated(i) != 0.0f;
     if (!terminated && b.truncated(i) == 0.0f) continue;
     wire::EpisodeStat* e = msg->add_episodes();
-    e->set_episode_return(episode_return_);
-    e->set_length(static_cast<uint32_t>(episode_length_));
+    e->set_episode_return(open.episode_return);
+    e->set_length(static_cast<uint32_t>(open.length));
     e->set_terminated(terminated);
-    episode_return_ = 0;
-    episode_length_ = 0;
+    open = {};
   }
 }
 

@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <deque>
 #include <memory>
+#include <vector>
 
 #include "actor/replay_connection.h"
 #include "common/seams.h"
@@ -24,6 +25,7 @@ namespace es {
 
 struct ReplaySinkOptions {
   int window = 32;  // unacknowledged batches in flight, at most (es-actor's --window)
+  int envs = 1;     // the actor's envs, whose transitions come round-robin (ActorLoop): episodes are summed per env
   ReplayConnectionOptions connection;
 };
 
@@ -77,8 +79,12 @@ class ReplaySink final : public TransitionSink {
   uint64_t next_sequence_ = 1;
   uint64_t policy_version_ = 0;
   int64_t env_steps_ = 0;
-  double episode_return_ = 0;  // of the episode running at the end of the last batch
-  int64_t episode_length_ = 0;
+  struct OpenEpisode {
+    double episode_return = 0;
+    int64_t length = 0;
+  };
+  std::vector<OpenEpisode> open_;  // per env: the episode running at the end of the last batch
+  int64_t transitions_seen_ = 0;   // so transition t is env t mod envs's
   ReplaySinkCounters counters_;
   wire::Envelope message_, reply_;  // reused, so their buffers are allocated once
 };

@@ -8,7 +8,9 @@
 // constant actions make other contacts than uniform random ones), so a third mode, raw_actor_trajectories, steps
 // the actor's own trajectories again — the states its episodes started from and the controls it applied, as
 // recorded while it warmed up — with the physics alone: exactly the work an actor cannot avoid. Rounds interleave
-// the modes; one JSON line per env, mode and round.
+// the modes; one JSON line per env, mode and round. With --envs N the actor steps N envs in turn, acting for all of
+// them in one batched forward pass (es-actor's --envs); its rates count env steps, and its trajectories from every
+// env are replayed.
 // With --replay (one env), a fourth mode, actor_sent, steps the same ActorLoop into es-actor's ReplaySink, sending
 // every batch over ZeroMQ to the es-replay there and reading its acks: es-actor's loop less its weight polling,
 // timed in the same rounds as the raw rollouts, so a change in the machine's speed hits every mode alike.
@@ -169,12 +171,15 @@ int main(int argc, char** argv) {
   double seconds = 1.0;
   int repeats = 1;
   int transitions_per_message = 16;
+  int num_envs = 1;
   CLI::App app{"actor_bench: ActorLoop env steps/s vs a raw MuJoCo rollout"};
   app.add_option("--env", envs, "Env id (repeatable): Hopper-v2, HalfCheetah-v2, Ant-v2, Humanoid-v2")->required();
   app.add_option("--seconds", seconds, "Timed seconds per env, mode and round")->capture_default_str();
   app.add_option("--repeats", repeats, "Rounds")->capture_default_str();
   app.add_option("--transitions-per-message", transitions_per_message, "The actor's batch (es-actor's default)")
       ->capture_default_str();
+  app.add_option("--envs", num_envs, "Envs the actor steps in turn, one batched forward pass per round (es-actor's "
+                 "--envs)")->capture_default_str()->check(CLI::Range(1, 256));
   std::string replay;
   app.add_option("--replay", replay, "es-replay's actor endpoint: also time the actor sending there (one --env)");
   CLI11_PARSE(app, argc, argv);
@@ -185,7 +190,8 @@ int main(int argc, char** argv) {
     std::unique_ptr<es::ReplaySink> replay_sink;
     struct Setup {
       std::string env;
-      std::unique_ptr<Trajectories> trajectories;
+      std::vector<Trajectories> recorded;  // per env of the actor
+      std::unique_ptr<Trajectories> trajectories;  // all of them, to replay
       std::unique_ptr<RawRollout> raw, replayed;
       std::unique_ptr<es::ActorLoop> actor;
       int64_t raw_n = 0, replayed_n = 0, actor_n = 0;
@@ -197,25 +203,29 @@ int main(int argc, char** argv) {
       es::TrainConfig config;  // TD3's defaults: a deterministic 256-256 policy with Gaussian exploration noise
       config.env = id;
       es::finalize(config);
-      auto trajectories = std::make_unique<Trajectories>();
-      auto env = std::make_unique<RecordingEnv>(es::env::make_env(id, es::env_options(config)), trajectories.get());
-      RecordingEnv& recorder = *env;
-      const es::env::EnvSpec spec = env->spec();
+      Setup s{.env = id, .recorded = std::vector<Trajectories>(static_cast<size_t>(num_envs))};
+      std::vector<std::unique_ptr<es::env::Env>> actor_envs;
+      std::vector<RecordingEnv*> recorders;
+      for (Trajectories& t : s.recorded) {
+        auto env = std::make_unique<RecordingEnv>(es::env::make_env(id, es::env_options(config)), &t);
+        env->recording = true;  // from the first episode on, which the ActorLoop begins now
+        recorders.push_back(env.get());
+        actor_envs.push_back(std::move(env));
+      }
+      const es::env::EnvSpec spec = actor_envs.front()->spec();
       const es::ActionBox box(spec.action_low, spec.action_high);
       const auto agent = es::make_agent(config, spec.obs_dim, box);
       es::ExplorationConfig exploration = config.exploration;
       exploration.start_steps = 0;
-      recorder.recording = true;  // from the first episode on, which the ActorLoop begins now
-      Setup s{.env = id,
-              .trajectories = std::move(trajectories),
-              .actor = std::make_unique<es::ActorLoop>(std::move(env), es::make_policy(*agent, box), exploration,
-                                                       /*seed=*/1, transitions_per_message)};
+      s.actor = std::make_unique<es::ActorLoop>(std::move(actor_envs), es::make_policy(*agent, box), exploration,
+                                                /*seed=*/1, transitions_per_message);
       FixedWeights weights(agent->policy_params());
       s.actor->sync(weights);
       int64_t episodes = 0, steps_in_episodes = 0;
       auto act = [&] {
-        if (!s.actor->step(sink)) return;
-        ++episodes;
+        const auto ends = s.actor->step(sink);
+        if (ends.empty()) return;
+        episodes += static_cast<int64_t>(ends.size());
         steps_in_episodes = s.actor->steps();
       };
       s.actor_n = es::bench::calibrate(act, seconds);
@@ -224,7 +234,7 @@ int main(int argc, char** argv) {
             context, replay,
             es::wire::Identity{.role = es::wire::ROLE_ACTOR, .peer_id = "bench-actor", .env_id = id,
                                .obs_dim = spec.obs_dim, .act_dim = spec.act_dim, .algo = config.algo},
-            es::ReplaySinkOptions{}, spdlog::stderr_color_mt("bench-actor"), stop);
+            es::ReplaySinkOptions{.envs = num_envs}, spdlog::stderr_color_mt("bench-actor"), stop);
         {
           // connect() waits for as long as it takes, as es-actor should; a benchmark gives up after kConnectWait.
           std::jthread deadline([&](std::stop_token connected) {
@@ -240,13 +250,18 @@ int main(int argc, char** argv) {
         auto send = [&] { s.actor->step(*replay_sink); };
         es::bench::calibrate(send, seconds);  // past the connection's first-message costs
       }
-      recorder.recording = false;
-      // The episode running at the end is cut short: replayed, it would restart sooner than the actor's do.
-      if (s.trajectories->episodes.size() > 1) s.trajectories->episodes.pop_back();
+      s.trajectories = std::make_unique<Trajectories>();
+      for (size_t e = 0; e < s.recorded.size(); ++e) {
+        recorders[e]->recording = false;
+        std::vector<Trajectories::Episode>& episodes_of_env = s.recorded[e].episodes;
+        // The episode running at the end is cut short: replayed, it would restart sooner than the actor's do.
+        if (episodes_of_env.size() > 1) episodes_of_env.pop_back();
+        for (auto& episode : episodes_of_env) s.trajectories->episodes.push_back(std::move(episode));
+      }
       const int64_t episode_steps =
           episodes > 0 ? std::max<int64_t>(1, steps_in_episodes / episodes) : s.actor->steps();
       const std::string model = es::env::model_path(es::env_options(config), kModelFiles.at(id));
-      const int frame_skip = recorder.mujoco().frame_skip();
+      const int frame_skip = recorders.front()->mujoco().frame_skip();
       s.raw = std::make_unique<RawRollout>(model, frame_skip, episode_steps);
       s.replayed = std::make_unique<RawRollout>(model, frame_skip, episode_steps, s.trajectories.get());
       auto raw = [&] { s.raw->step(); };
@@ -263,7 +278,9 @@ int main(int argc, char** argv) {
         auto act = [&] { s.actor->step(sink); };  // es-actor's loop, less its weight polling
         const double raw_rate = static_cast<double>(s.raw_n) / es::bench::time_loop(raw, s.raw_n);
         const double replayed_rate = static_cast<double>(s.replayed_n) / es::bench::time_loop(replayed, s.replayed_n);
-        const double actor_rate = static_cast<double>(s.actor_n) / es::bench::time_loop(act, s.actor_n);
+        // One actor step is a round: one env step in each env.
+        const double actor_steps = static_cast<double>(s.actor_n * num_envs);
+        const double actor_rate = actor_steps / es::bench::time_loop(act, s.actor_n);
         es::bench::JsonLine().add("env", s.env).add("mode", "raw").add("steps_per_s", raw_rate).print();
         es::bench::JsonLine()
             .add("env", s.env)
@@ -273,7 +290,7 @@ int main(int argc, char** argv) {
         es::bench::JsonLine().add("env", s.env).add("mode", "actor_noop").add("steps_per_s", actor_rate).print();
         if (replay_sink) {
           auto send = [&] { s.actor->step(*replay_sink); };
-          const double sent_rate = static_cast<double>(s.actor_n) / es::bench::time_loop(send, s.actor_n);
+          const double sent_rate = actor_steps / es::bench::time_loop(send, s.actor_n);
           es::bench::JsonLine().add("env", s.env).add("mode", "actor_sent").add("steps_per_s", sent_rate).print();
         }
       }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 #include <string>
 
 namespace es {
@@ -51,27 +52,34 @@ void Policy::set_params(std::span<const float> params) {
   net_.params() = Eigen::Map<const Vector>(params.data(), static_cast<Eigen::Index>(params.size()));
 }
 
-const Matrix& Policy::forward(std::span<const double> obs) {
-  for (int i = 0; i < obs_dim(); ++i) obs_(i, 0) = static_cast<float>(obs[i]);
+const Matrix& Policy::forward(std::span<const double> obs, int n) {
+  if (n < 1 || obs.size() != static_cast<size_t>(n) * static_cast<size_t>(obs_dim()))
+    throw std::invalid_argument("policy: got " + std::to_string(obs.size()) + " observation values for " +
+                                std::to_string(n) + " observations of " + std::to_string(obs_dim()));
+  if (obs_.cols() != n) obs_.resize(obs_dim(), n);  // a constant n allocates once
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < obs_dim(); ++i) obs_(i, j) = static_cast<float>(obs[static_cast<size_t>(j * obs_dim() + i)]);
   return net_.forward(obs_);
 }
 
-void Policy::act(std::span<const double> obs, std::span<double> action) {
-  const Matrix& out = forward(obs);
-  for (int i = 0; i < act_dim(); ++i) {
-    const float squashed = head_ == PolicyHead::kDeterministic ? out(i, 0) : std::tanh(out(i, 0));
-    action[i] = box_.mid[i] + box_.half_range[i] * squashed;
-  }
+void Policy::act(std::span<const double> obs, int n, std::span<double> action) {
+  const Matrix& out = forward(obs, n);
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < act_dim(); ++i) {
+      const float squashed = head_ == PolicyHead::kDeterministic ? out(i, j) : std::tanh(out(i, j));
+      action[static_cast<size_t>(j * act_dim() + i)] = box_.mid[i] + box_.half_range[i] * squashed;
+    }
 }
 
-void Policy::sample(std::span<const double> obs, Rng& rng, std::span<double> action) {
-  if (head_ == PolicyHead::kDeterministic) return act(obs, action);
-  const Matrix& out = forward(obs);
-  for (int i = 0; i < act_dim(); ++i) {
-    const float log_std = std::clamp(out(act_dim() + i, 0), kLogStdMin, kLogStdMax);
-    const double u = out(i, 0) + std::exp(log_std) * rng.normal();
-    action[i] = box_.mid[i] + box_.half_range[i] * std::tanh(u);
-  }
+void Policy::sample(std::span<const double> obs, int n, Rng& rng, std::span<double> action) {
+  if (head_ == PolicyHead::kDeterministic) return act(obs, n, action);
+  const Matrix& out = forward(obs, n);
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < act_dim(); ++i) {
+      const float log_std = std::clamp(out(act_dim() + i, j), kLogStdMin, kLogStdMax);
+      const double u = out(i, j) + std::exp(log_std) * rng.normal();
+      action[static_cast<size_t>(j * act_dim() + i)] = box_.mid[i] + box_.half_range[i] * std::tanh(u);
+    }
 }
 
 }  // namespace es

@@ -45,12 +45,18 @@ class Policy {
   void set_params(std::span<const float> params);
 
   // The deterministic action (evaluation): the tanh output, or tanh of the Gaussian mean.
-  void act(std::span<const double> obs, std::span<double> action);
+  void act(std::span<const double> obs, std::span<double> action) { act(obs, 1, action); }
   // An exploratory draw from a tanh-Gaussian head; a deterministic head returns act() (its noise is the actor's).
-  void sample(std::span<const double> obs, Rng& rng, std::span<double> action);
+  void sample(std::span<const double> obs, Rng& rng, std::span<double> action) { sample(obs, 1, rng, action); }
+  // The same for n observations at once (obs: n × obs_dim values, one observation after another; action: n ×
+  // act_dim), in one batched forward pass. Each action is what act() gives its observation alone up to float
+  // rounding (a layer narrower than a packet takes another kernel at another batch size); sample() draws
+  // observation by observation, as n single calls would.
+  void act(std::span<const double> obs, int n, std::span<double> action);
+  void sample(std::span<const double> obs, int n, Rng& rng, std::span<double> action);
 
  private:
-  const Matrix& forward(std::span<const double> obs);
+  const Matrix& forward(std::span<const double> obs, int n);
 
   nn::Mlp net_;
   ActionBox box_;

@@ -67,7 +67,7 @@ void Trainer::run(const std::atomic<bool>& stop) {
   const double start_wall = metrics_->wall_s();
   while (actor_->steps() < config_.steps && !stop.load(std::memory_order_relaxed)) {
     actor_->sync(*policy_source_);
-    if (const auto end = actor_->step(replay_)) last_return = end->episode_return;
+    for (const EpisodeEnd& end : actor_->step(replay_)) last_return = end.episode_return;
     const int64_t t = actor_->steps();
     for (int u = 0; t > config_.exploration.start_steps && u < config_.updates_per_step; ++u) {
       if (!replay_.next(config_.batch_size, &batch_)) break;

@@ -58,7 +58,7 @@ EIGEN_ALWAYS_INLINE void store(const Epilogue& ep, const Packet& acc, float* c_i
   alignas(EIGEN_MAX_ALIGN_BYTES) float in[kPacketSize] = {}, out[kPacketSize];
   if (aux != nullptr) std::copy(aux, aux + valid, in);
   Eigen::internal::pstore(out, finish<kKind>(ep, acc, in));
-  std::copy(out, out + valid, c_ij);
+  std::copy_n(out, std::min<Index>(valid, kPacketSize), c_ij);  // the min: GCC 12 cannot see valid < kPacketSize
 }
 
 // C(i0 + [0, rows), j0 + [0, cols)) ← epilogue(Σ_p A(·, p) B(p, ·)), with A(i0 + r, p) at a[r + p * a_step] and
@@ -240,8 +240,9 @@ Gemm::Gemm(Op op, Index m, Index n, Index k) : op_(op), m_(m), n_(n), k_(k) {
   if (m < 0 || n < 0 || k < 0) throw std::invalid_argument("Gemm: negative dimension");
   // Below a few columns our tile would mostly compute repeated columns; Eigen's matrix-vector path wins there.
   blocked_ = m >= kBlockedMinRows && n >= kTileCols / 2;
-  // One column (a batch of one: acting) on its own register panel, in the blocked kernel's arithmetic.
-  vector_ = op == Op::kNN && m >= kBlockedMinRows && n == 1;
+  // One or two columns (acting, for one env or two) column by column on a taller register panel, in the blocked
+  // kernel's arithmetic.
+  vector_ = op == Op::kNN && m >= kBlockedMinRows && n >= 1 && !blocked_;
   // Otherwise the same dispatch as Eigen's: tiny products go coefficient-wise and vector-shaped ones to GEMV.
   packed_ = !blocked_ && !vector_ && m > 0 && n > 0 && k > 0 && m != 1 && n != 1 && m + n + k >= EIGEN_GEMM_TO_COEFFBASED_THRESHOLD;
   if (!packed_) return;
@@ -308,14 +309,22 @@ void Gemm::run(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>
 
 void Gemm::run_vector(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
                       const Epilogue& ep) const {
-  const float* ad = a.data();
-  const float* bd = b.data();
-  float* cd = c.data();
-  switch (ep.kind) {
-    case Kind::kAccumulate: vector_product<Kind::kAccumulate>(ep, ad, a.outerStride(), bd, m_, k_, cd); break;
-    case Kind::kAssign: vector_product<Kind::kAssign>(ep, ad, a.outerStride(), bd, m_, k_, cd); break;
-    case Kind::kBiasActivation: vector_product<Kind::kBiasActivation>(ep, ad, a.outerStride(), bd, m_, k_, cd); break;
-    case Kind::kActivationGrad: vector_product<Kind::kActivationGrad>(ep, ad, a.outerStride(), bd, m_, k_, cd); break;
+  for (Index j = 0; j < n_; ++j) {
+    Epilogue column = ep;  // a post-activation operand has a column per column of C
+    if (ep.kind == Kind::kActivationGrad) column.aux = ep.aux + j * ep.aux_stride;
+    const float* ad = a.data();
+    const float* bd = b.data() + j * b.outerStride();
+    float* cd = c.data() + j * c.outerStride();
+    switch (ep.kind) {
+      case Kind::kAccumulate: vector_product<Kind::kAccumulate>(column, ad, a.outerStride(), bd, m_, k_, cd); break;
+      case Kind::kAssign: vector_product<Kind::kAssign>(column, ad, a.outerStride(), bd, m_, k_, cd); break;
+      case Kind::kBiasActivation:
+        vector_product<Kind::kBiasActivation>(column, ad, a.outerStride(), bd, m_, k_, cd);
+        break;
+      case Kind::kActivationGrad:
+        vector_product<Kind::kActivationGrad>(column, ad, a.outerStride(), bd, m_, k_, cd);
+        break;
+    }
   }
 }
 

@@ -81,7 +81,7 @@ class Gemm {
   // Our kernel; otherwise Eigen's, packed (with the blocking below) or, where Eigen would take its matrix-vector
   // or coefficient-wise path, which allocates nothing anyway, not.
   bool blocked_ = false;
-  bool vector_ = false;  // a one-column NN product: our kernel's arithmetic on a taller register panel
+  bool vector_ = false;  // a one- or two-column NN product: our kernel's arithmetic on a taller register panel
   bool packed_ = false;
   Eigen::Index mc_ = 0, nc_ = 0, kc_ = 0;
   Eigen::Index lhs_block_ = 0, rhs_block_ = 0;

@@ -30,12 +30,35 @@ class FixedPolicySource final : public PolicySource {
   std::vector<float> params_;
 };
 
-ActorLoop make_actor(int64_t start_steps, int batch_size, uint64_t seed = 1) {
-  auto env = env::make_env("Hopper-v2");
-  const ActionBox box(env->spec().action_low, env->spec().action_high);
-  Policy policy(deterministic_policy_spec(env->spec().obs_dim, env->spec().act_dim, {16}), box);
-  return ActorLoop(std::move(env), std::move(policy), {.noise_std = 0.1, .start_steps = start_steps}, seed,
+Policy hopper_policy(const std::vector<int>& hidden = {16}) {
+  const auto env = env::make_env("Hopper-v2");
+  return Policy(deterministic_policy_spec(env->spec().obs_dim, env->spec().act_dim, hidden),
+                ActionBox(env->spec().action_low, env->spec().action_high));
+}
+
+ActorLoop make_actor(int64_t start_steps, int batch_size, uint64_t seed = 1, int envs = 1, double noise_std = 0.1) {
+  std::vector<std::unique_ptr<env::Env>> hoppers;
+  for (int i = 0; i < envs; ++i) hoppers.push_back(env::make_env("Hopper-v2"));
+  return ActorLoop(std::move(hoppers), hopper_policy(), {.noise_std = noise_std, .start_steps = start_steps}, seed,
                    batch_size);
+}
+
+// The transitions the sink got, one column each, in order.
+std::vector<TransitionBatch> columns(const CollectingSink& sink) {
+  std::vector<TransitionBatch> out;
+  for (const TransitionBatch& b : sink.batches)
+    for (Eigen::Index j = 0; j < b.size(); ++j) {
+      TransitionBatch t;
+      t.resize(b.obs_dim(), b.act_dim(), 1);
+      t.obs = b.obs.col(j);
+      t.action = b.action.col(j);
+      t.reward = b.reward.col(j);
+      t.next_obs = b.next_obs.col(j);
+      t.terminated = b.terminated.col(j);
+      t.truncated = b.truncated.col(j);
+      out.push_back(std::move(t));
+    }
+  return out;
 }
 
 TEST(ActorLoop, TransitionsChainAndEpisodeEndsAreFlagged) {
@@ -43,7 +66,7 @@ TEST(ActorLoop, TransitionsChainAndEpisodeEndsAreFlagged) {
   CollectingSink sink;
   std::vector<EpisodeEnd> ends;
   for (int i = 0; i < 600; ++i)
-    if (auto e = actor.step(sink)) ends.push_back(*e);
+    for (const EpisodeEnd& e : actor.step(sink)) ends.push_back(e);
   ASSERT_EQ(sink.batches.size(), 600u);
   ASSERT_FALSE(ends.empty()) << "random actions should topple Hopper within 600 steps";
   double ret = 0;
@@ -104,6 +127,74 @@ TEST(ActorLoop, SameSeedSameTransitions) {
     ASSERT_EQ(sa.batches.back().obs, sb.batches.back().obs);
     ASSERT_EQ(sa.batches.back().action, sb.batches.back().action);
   }
+}
+
+TEST(ActorLoop, SeveralEnvsTakeTurnsEachWithItsOwnChainOfTransitions) {
+  constexpr int kEnvs = 3;
+  ActorLoop actor = make_actor(1000000, 2 * kEnvs, 4, kEnvs);
+  ASSERT_EQ(actor.num_envs(), kEnvs);
+  CollectingSink sink;
+  std::vector<std::vector<EpisodeEnd>> ends_by_round;
+  for (int round = 0; round < 300; ++round) {
+    const auto ends = actor.step(sink);
+    ends_by_round.emplace_back(ends.begin(), ends.end());
+  }
+  EXPECT_EQ(actor.steps(), 300 * kEnvs);
+  const std::vector<TransitionBatch> stream = columns(sink);
+  ASSERT_EQ(stream.size(), 300u * kEnvs) << "whole batches of 6 cover the 900 transitions";
+  std::vector<double> returns(kEnvs, 0.0);
+  int episodes = 0;
+  for (size_t t = 0; t < stream.size(); ++t) {
+    const int e = static_cast<int>(t % kEnvs);
+    const size_t round = t / kEnvs;
+    returns[e] += stream[t].reward(0);
+    if (stream[t].terminated(0) == 1.0f || stream[t].truncated(0) == 1.0f) {
+      // This round's ends come in env order, one for each env whose episode ended in it.
+      int before = 0;
+      for (int f = 0; f < e; ++f) {
+        const TransitionBatch& other = stream[round * kEnvs + f];
+        before += other.terminated(0) == 1.0f || other.truncated(0) == 1.0f;
+      }
+      ASSERT_LT(before, static_cast<int>(ends_by_round[round].size()));
+      EXPECT_NEAR(ends_by_round[round][before].episode_return, returns[e], 1e-3 * std::max(1.0, returns[e]));
+      returns[e] = 0;
+      ++episodes;
+    } else if (t + kEnvs < stream.size()) {
+      EXPECT_EQ(stream[t].next_obs, stream[t + kEnvs].obs) << "env " << e << "'s next_obs is its following obs";
+    }
+  }
+  int reported = 0;
+  for (const auto& ends : ends_by_round) reported += static_cast<int>(ends.size());
+  EXPECT_EQ(reported, episodes);
+  EXPECT_GT(episodes, kEnvs) << "random actions topple each Hopper within 300 steps";
+  EXPECT_NE(stream[0].obs, stream[1].obs) << "each env starts from its own reset noise";
+}
+
+TEST(ActorLoop, SeveralEnvsActAsThePolicyDoesForEachObservationAlone) {
+  constexpr int kEnvs = 4;
+  ActorLoop actor = make_actor(/*start_steps=*/0, kEnvs, 6, kEnvs, /*noise_std=*/0.0);
+  Policy reference = hopper_policy();
+  Rng rng(3);
+  std::vector<float> params(static_cast<size_t>(reference.num_params()));
+  for (float& p : params) p = static_cast<float>(rng.uniform(-0.5, 0.5));
+  reference.set_params(params);
+  FixedPolicySource source(params);
+  ASSERT_TRUE(actor.sync(source));
+  CollectingSink sink;
+  for (int round = 0; round < 50; ++round) actor.step(sink);
+  std::vector<double> obs(11), action(3);
+  for (const TransitionBatch& t : columns(sink)) {
+    for (int i = 0; i < 11; ++i) obs[i] = t.obs(i, 0);  // the float the policy was given
+    reference.act(obs, action);
+    // Up to rounding: the 3-row output layer takes another kernel at a batch of 4 than at a batch of 1.
+    for (int i = 0; i < 3; ++i) EXPECT_NEAR(t.action(i, 0), action[i], 1e-6);
+  }
+}
+
+TEST(ActorLoop, RefusesABatchThatIsNoMultipleOfTheEnvs) {
+  EXPECT_THROW(make_actor(0, 16, 1, 3), std::invalid_argument);
+  EXPECT_THROW(make_actor(0, 0, 1, 1), std::invalid_argument);
+  EXPECT_NO_THROW(make_actor(0, 15, 1, 3));
 }
 
 }  // namespace

@@ -196,6 +196,40 @@ TEST(ReplaySource, KeepsPrefetchRequestsInFlightAndServesBatches) {
   EXPECT_FALSE(episodes[0].terminated());
 }
 
+TEST(ReplaySink, SumsTheEpisodesOfAnActorsEnvsApart) {
+  ServerThread replay(/*min_size=*/8, /*error_buffer=*/1000);
+  zmq::context_t context;
+  std::atomic<bool> stop{false};
+  ReplaySink sink(context, replay.actors(), identity(wire::ROLE_ACTOR, "actor-0"), {.envs = 2}, quiet_log(), stop);
+  sink.connect();
+  // Round-robin from two envs: env 0 earns 1 a step and ends its episode (terminated) at its 3rd step, env 1
+  // earns 10 a step and is cut by the time limit at its 5th; the batches split both episodes.
+  TransitionBatch b = batch_of(6);
+  b.truncated.setZero();
+  for (int i = 0; i < 6; ++i) b.reward(i) = i % 2 == 0 ? 1.0f : 10.0f;
+  TransitionBatch first = b, second = b;
+  first.terminated(4) = 1.0f;   // env 0's 3rd step
+  second.truncated(3) = 1.0f;   // env 1's 5th step (stream position 9)
+  sink.add(first);
+  sink.add(second);
+  ReplaySource source(context, replay.learners(), identity(wire::ROLE_LEARNER, "learner"), {.wait_s = 0.05},
+                      quiet_log());
+  TransitionBatch out;
+  std::vector<wire::EpisodeStat> episodes;
+  for (auto until = std::chrono::steady_clock::now() + 5s;
+       episodes.size() < 2 && std::chrono::steady_clock::now() < until;) {
+    source.next(4, &out);
+    source.take_episodes(&episodes);
+  }
+  ASSERT_EQ(episodes.size(), 2u);
+  EXPECT_EQ(episodes[0].length(), 3u);
+  EXPECT_DOUBLE_EQ(episodes[0].episode_return(), 3.0);
+  EXPECT_TRUE(episodes[0].terminated());
+  EXPECT_EQ(episodes[1].length(), 5u);
+  EXPECT_DOUBLE_EQ(episodes[1].episode_return(), 50.0);
+  EXPECT_FALSE(episodes[1].terminated());
+}
+
 // A weight publisher for a learner on env, bound to a free port of the tests' range.
 std::unique_ptr<WeightPublisher> bind_publisher(zmq::context_t& context, const std::string& env,
                                                 const std::vector<int>& widths) {

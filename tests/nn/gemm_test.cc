@@ -124,25 +124,29 @@ TEST(Gemm, PartsCoverTheProductAndGiveTheSameBits) {
 
 // A batch of one (an actor acting) runs the vector kernel, yet gets the bits the blocked kernel gives that column
 // in a larger batch: so an action never depends on how many observations were evaluated with it.
-TEST(Gemm, OneColumnGetsTheBitsOfTheSameColumnInABatch) {
+TEST(Gemm, OneOrTwoColumnsGetTheBitsOfTheSameColumnsInABatch) {
   Rng rng(22);
   for (const Eigen::Index m : {16, 17, 40, 64, 256, 300}) {
     for (const Eigen::Index k : {1, 11, 256}) {
       const Matrix a = random_matrix(rng, m, k), b = random_matrix(rng, k, 9);
       const Vector bias = random_matrix(rng, m, 1);
       const Matrix post = random_matrix(rng, m, 9, -0.9, 0.9);
-      const Gemm batch(Gemm::Op::kNN, m, 9, k), one(Gemm::Op::kNN, m, 1, k);
+      const Gemm batch(Gemm::Op::kNN, m, 9, k);
       ASSERT_TRUE(batch.splits());
-      Vector workspace(std::max(batch.workspace_size(), one.workspace_size()));
-      for (int kind = 0; kind < 3; ++kind) {
-        const Epilogue ep = kind == 0   ? Epilogue::bias_activation(Activation::kTanh, bias.data())
-                            : kind == 1 ? Epilogue::activation_grad(Activation::kElu, post)
-                                        : Epilogue::accumulate();
-        Matrix all = post, column = post.col(4);
-        batch.run(a, b, all, ep, workspace.data());
-        const Epilogue ep1 = kind == 1 ? Epilogue::activation_grad(Activation::kElu, post.col(4)) : ep;
-        one.run(a, b.col(4), column, ep1, workspace.data());
-        EXPECT_TRUE((column.array() == all.col(4).array()).all()) << "m=" << m << " k=" << k << " epilogue " << kind;
+      for (const Eigen::Index n : {1, 2}) {
+        const Gemm few(Gemm::Op::kNN, m, n, k);
+        Vector workspace(std::max(batch.workspace_size(), few.workspace_size()));
+        for (int kind = 0; kind < 3; ++kind) {
+          const Epilogue ep = kind == 0   ? Epilogue::bias_activation(Activation::kTanh, bias.data())
+                              : kind == 1 ? Epilogue::activation_grad(Activation::kElu, post)
+                                          : Epilogue::accumulate();
+          Matrix all = post, columns = post.middleCols(4, n);
+          batch.run(a, b, all, ep, workspace.data());
+          const Epilogue ep_few = kind == 1 ? Epilogue::activation_grad(Activation::kElu, post.middleCols(4, n)) : ep;
+          few.run(a, b.middleCols(4, n), columns, ep_few, workspace.data());
+          EXPECT_TRUE((columns.array() == all.middleCols(4, n).array()).all())
+              << "m=" << m << " k=" << k << " n=" << n << " epilogue " << kind;
+        }
       }
     }
   }

@@ -269,7 +269,9 @@ TEST(Mlp, BackwardReturnsTheInputRowsAskedFor) {
     const Matrix rows = mlp.backward(r, true, first);
     ASSERT_EQ(rows.rows(), 20 - first);
     // Fewer rows may take another kernel, so equal up to rounding.
-    if (first < 20) EXPECT_LT((rows - full.bottomRows(20 - first)).cwiseAbs().maxCoeff(), 1e-6f) << first;
+    if (first < 20) {
+      EXPECT_LT((rows - full.bottomRows(20 - first)).cwiseAbs().maxCoeff(), 1e-6f) << first;
+    }
     EXPECT_EQ(Vector(mlp.grads()), grads);
   }
   mlp.grads().setZero();
