@@ -9,7 +9,7 @@ Sections (each figure is a median of several repeats, or of several windows of o
   es        ES overhead: TD3 at α = 0.2 vs α = 0, same K (short runs alternating in one process, paired)
   actor     ActorLoop env steps/s (bench/actor_bench), into a no-op sink and sending through es-actor's ReplaySink
             to a real es-replay, in the same rounds as raw MuJoCo rollouts of the same model (random controls, and
-            the actor's own recorded ones)
+            the actor's own recorded ones); with 1 and 4 envs per actor (es-actor --envs)
   replay    es-replay over loopback: ingest with 1/2/4 connections, learner sampling, p50/p99 latency of a
             256-batch, bytes per stored transition
   e2e       deploy/es-launch with 1 and 2 actors: env steps/s, updates/s, weight lag (from fleet.csv)
@@ -19,6 +19,7 @@ import argparse
 import contextlib
 import csv
 import datetime
+import itertools
 import json
 import os
 import platform
@@ -47,6 +48,7 @@ DIMS = {"Hopper": (11, 3), "Humanoid": (376, 17)}
 LEARNER_CONFIGS = [("td3", 2), ("td3", 5), ("td3", 10), ("sac", 2)]
 ES_KS = (2, 10)
 ENVS = ["Hopper-v2", "HalfCheetah-v2", "Ant-v2", "Humanoid-v2"]
+ACTOR_ENVS = (1, 4)  # es-actor --envs: one env, and four acting in one batched forward pass
 TRAIN_START_STEPS = 25000
 
 # Issue 5's targets.
@@ -222,15 +224,17 @@ def replay_cmd(env, actor_port, learner_port, capacity):
 
 def actor(p, tmp):
     out = []
-    for env in ENVS:
-        log(f"actor: ActorLoop, and sending to es-replay, vs raw rollouts, {env}")
+    for env, envs in itertools.product(ENVS, ACTOR_ENVS):
+        log(f"actor: ActorLoop with {envs} env(s), and sending to es-replay, vs raw rollouts, {env}")
         actor_port, learner_port = free_ports(2)
-        with spawned(replay_cmd(env, actor_port, learner_port, 1_000_000), os.path.join(tmp, f"replay-{env}.log")):
-            lines = run_json([bin_path("bench/actor_bench"), "--env", env, "--seconds", str(p["actor_s"]),
-                              "--repeats", str(p["rounds"]), "--replay", f"tcp://127.0.0.1:{actor_port}"])
+        with spawned(replay_cmd(env, actor_port, learner_port, 1_000_000),
+                     os.path.join(tmp, f"replay-{env}-{envs}.log")):
+            lines = run_json([bin_path("bench/actor_bench"), "--env", env, "--envs", str(envs), "--seconds",
+                              str(p["actor_s"]), "--repeats", str(p["rounds"]), "--replay",
+                              f"tcp://127.0.0.1:{actor_port}"])
         rate = {mode: median([l["steps_per_s"] for l in lines if l["mode"] == mode])
                 for mode in ("raw", "raw_actor_trajectories", "actor_noop", "actor_sent")}
-        out.append({"env": env, "raw_steps_per_s": rate["raw"],
+        out.append({"env": env, "envs": envs, "raw_steps_per_s": rate["raw"],
                     "raw_actor_trajectories_steps_per_s": rate["raw_actor_trajectories"],
                     "actor_noop_steps_per_s": rate["actor_noop"], "actor_sent_steps_per_s": rate["actor_sent"],
                     "sent_ratio": rate["actor_sent"] / rate["raw"],
@@ -379,13 +383,15 @@ def report(info, profile, res):
         lines += ["", "Actor env steps/s vs a raw MuJoCo rollout (frame skip, obs copy, resets at the actor's episode "
                   "length): 'raw' with uniform random controls, 'raw same' stepping the actor's own recorded start "
                   "states and controls (the physics the actor cannot avoid)",
-                  f"  {'env':<16}{'raw':>9}{'raw same':>10}{'ActorLoop':>11}{'sending to es-replay':>22}"
+                  f"  {'env':<16}{'envs':>5}{'raw':>9}{'raw same':>10}{'ActorLoop':>11}{'sending to es-replay':>22}"
                   f"{'/raw':>7}{'/same':>7}"]
         for a in res["actor"]:
-            lines.append(f"  {a['env']:<16}{a['raw_steps_per_s']:>9.0f}{a['raw_actor_trajectories_steps_per_s']:>10.0f}"
+            lines.append(f"  {a['env']:<16}{a['envs']:>5}{a['raw_steps_per_s']:>9.0f}"
+                         f"{a['raw_actor_trajectories_steps_per_s']:>10.0f}"
                          f"{a['actor_noop_steps_per_s']:>11.0f}{a['actor_sent_steps_per_s']:>22.0f}"
                          f"{100 * a['sent_ratio']:>6.0f}%{100 * a['sent_ratio_same_controls']:>6.0f}%  " +
-                         check(f"actor {a['env']} (sending included) / raw", f"{100 * a['sent_ratio']:.0f} %",
+                         check(f"actor {a['env']}, {a['envs']} env(s) (sending included) / raw",
+                               f"{100 * a['sent_ratio']:.0f} %",
                                ">=90 %", a["sent_ratio"] >= ACTOR_MIN_RATIO))
     if "replay" in res:
         R = res["replay"]
