@@ -36,6 +36,8 @@ struct ActorFlags {
   int envs = 1;
   int64_t max_steps = 0;
   double replay_timeout_s = 5;
+  // 0: wait for es-replay and es-learner for as long as it takes (an actor may start before them).
+  double connect_timeout_s = 0;
   double status_every_s = 10;
 };
 
@@ -57,6 +59,9 @@ void add_actor_flags(CLI::App& app, ActorFlags& f) {
       ->capture_default_str()->check(CLI::NonNegativeNumber);
   app.add_option("--replay-timeout", f.replay_timeout_s, "Seconds without an ack before the replay is presumed gone")
       ->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--connect-timeout", f.connect_timeout_s,
+                 "Seconds to wait for es-replay and then es-learner before giving up with an error (0: no limit)")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
   app.add_option("--status-every", f.status_every_s, "Seconds between status lines on stderr")
       ->capture_default_str()->check(CLI::PositiveNumber);
 }
@@ -90,9 +95,14 @@ int main(int argc, char** argv) {
     es::WeightSubscriber weights(context, flags.learner, me, log);
     log->info("{} on {}: transitions to es-replay at {}, weights from es-learner at {}", peer_id, config.env,
               flags.replay, flags.learner);
-    sink.connect();
+    sink.connect(flags.connect_timeout_s);
+    const auto waiting_since = std::chrono::steady_clock::now();
     if (!weights.wait_first(1.0)) log->info("waiting for weights from es-learner at {}", flags.learner);
     while (!stop.load() && !weights.wait_first(1.0)) {
+      const std::chrono::duration<double> waited = std::chrono::steady_clock::now() - waiting_since;
+      if (flags.connect_timeout_s > 0 && waited.count() >= flags.connect_timeout_s)
+        throw std::runtime_error("no weights came from es-learner at " + flags.learner + " within " +
+                                 std::to_string(static_cast<int>(flags.connect_timeout_s)) + " s (--connect-timeout)");
     }
     if (stop.load()) return 0;
 

@@ -24,8 +24,20 @@ ReplaySink::ReplaySink(zmq::context_t& context, std::string endpoint, const wire
   if (options_.envs < 1) throw std::invalid_argument("--envs must be at least 1");
 }
 
-void ReplaySink::connect() {
-  while (!connection_.in_session() && !stop_.load(std::memory_order_relaxed)) pump(0.1);
+void ReplaySink::connect(double timeout_s) {
+  const auto start = Clock::now();
+  double next_note_s = 1;  // an actor started before its replay is normal: say so after a second, then rarely
+  while (!connection_.in_session() && !stop_.load(std::memory_order_relaxed)) {
+    pump(0.1);
+    const double waited_s = seconds_since(start);
+    if (timeout_s > 0 && waited_s >= timeout_s && !connection_.in_session())
+      throw std::runtime_error("no es-replay answered at " + connection_.endpoint() + " within " +
+                               std::to_string(static_cast<int>(timeout_s)) + " s (--connect-timeout)");
+    if (waited_s >= next_note_s) {
+      log_->info("waiting for es-replay at {} ({:.0f} s so far)", connection_.endpoint(), waited_s);
+      next_note_s = std::max(30.0, 2 * next_note_s);
+    }
+  }
 }
 
 bool ReplaySink::pump(double timeout_s) {

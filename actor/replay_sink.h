@@ -45,8 +45,9 @@ class ReplaySink final : public TransitionSink {
   ReplaySink(zmq::context_t& context, std::string endpoint, const wire::Identity& me, ReplaySinkOptions options,
              std::shared_ptr<spdlog::logger> log, const std::atomic<bool>& stop);
 
-  // Blocks until the replay accepts this actor (or stop). Throws std::runtime_error when it refuses it.
-  void connect();
+  // Blocks until the replay accepts this actor (or stop), saying every so often that it still waits. Throws
+  // std::runtime_error when the replay refuses it, or when timeout_s > 0 passes with no replay answering.
+  void connect(double timeout_s = 0);
   // Sends the batch, first waiting for room in the window. Throws like connect().
   void add(const TransitionBatch& batch) override;
   // Waits up to timeout_s for the acknowledgements still owed (at shutdown).

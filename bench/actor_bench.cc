@@ -25,7 +25,6 @@
 #include <chrono>
 #include <map>
 #include <memory>
-#include <thread>
 #include <vector>
 
 #include "actor/actor_loop.h"
@@ -157,7 +156,7 @@ class FixedWeights final : public es::PolicySource {
   std::vector<float> params_;
 };
 
-constexpr std::chrono::seconds kConnectWait{30};
+constexpr double kConnectWaitS = 30;
 
 class NullSink final : public es::TransitionSink {
  public:
@@ -235,17 +234,7 @@ int main(int argc, char** argv) {
             es::wire::Identity{.role = es::wire::ROLE_ACTOR, .peer_id = "bench-actor", .env_id = id,
                                .obs_dim = spec.obs_dim, .act_dim = spec.act_dim, .algo = config.algo},
             es::ReplaySinkOptions{.envs = num_envs}, spdlog::stderr_color_mt("bench-actor"), stop);
-        {
-          // connect() waits for as long as it takes, as es-actor should; a benchmark gives up after kConnectWait.
-          std::jthread deadline([&](std::stop_token connected) {
-            for (auto t = std::chrono::steady_clock::now(); std::chrono::steady_clock::now() - t < kConnectWait;)
-              if (connected.stop_requested()) return;
-              else std::this_thread::sleep_for(std::chrono::milliseconds(50));
-            stop = true;
-          });
-          replay_sink->connect();
-        }
-        if (stop) throw std::runtime_error("--replay " + replay + ": no es-replay accepted this actor within 30 s");
+        replay_sink->connect(kConnectWaitS);  // es-actor waits without limit by default; a benchmark does not
         replay_sink->set_policy_version(1);
         auto send = [&] { s.actor->step(*replay_sink); };
         es::bench::calibrate(send, seconds);  // past the connection's first-message costs

@@ -141,6 +141,23 @@ TEST(ReplaySink, RefusedHelloThrowsNamingTheMismatch) {
   }
 }
 
+TEST(ReplaySink, ConnectGivesUpAfterItsTimeoutNamingTheEndpoint) {
+  zmq::context_t context;
+  std::atomic<bool> stop{false};
+  const std::string nowhere = endpoint(random_port());  // no replay listens there
+  ReplaySink sink(context, nowhere, identity(wire::ROLE_ACTOR, "actor-0"), {}, quiet_log(), stop);
+  const auto start = std::chrono::steady_clock::now();
+  try {
+    sink.connect(/*timeout_s=*/0.5);
+    FAIL() << "connect() returned without a replay";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(nowhere), std::string::npos) << e.what();
+  }
+  const std::chrono::duration<double> took = std::chrono::steady_clock::now() - start;
+  EXPECT_GE(took.count(), 0.5);
+  EXPECT_LT(took.count(), 3.0);
+}
+
 TEST(ReplaySink, CarriesOnAcrossAReplayRestartCountingTheBatchesInFlightAsLost) {
   zmq::context_t context;
   std::atomic<bool> stop{false};
