@@ -46,7 +46,7 @@ void add_actor_flags(CLI::App& app, ActorFlags& f) {
   app.add_option("--replay", f.replay, "es-replay's actor endpoint")->capture_default_str()->configurable(false);
   app.add_option("--learner", f.learner, "es-learner's weights endpoint")->capture_default_str()->configurable(false);
   app.add_option("--actor-id", f.actor_id, "This actor's number: its peer id is actor-<id>, its seed stream 1000+id")
-      ->capture_default_str()->configurable(false)->check(CLI::NonNegativeNumber);
+      ->capture_default_str()->configurable(false)->check(es::non_negative());
   app.add_option("--window", f.window,
                  "Unacknowledged batches in flight before the actor blocks (one while the replay's limiter holds them)")
       ->capture_default_str()->check(CLI::Range(1, 64));
@@ -56,14 +56,14 @@ void add_actor_flags(CLI::App& app, ActorFlags& f) {
                  "(--transitions-per-message must be a multiple)")
       ->capture_default_str()->check(CLI::Range(1, 256));
   app.add_option("--max-steps", f.max_steps, "Stop after this many env steps (0: run until SIGTERM)")
-      ->capture_default_str()->check(CLI::NonNegativeNumber);
+      ->capture_default_str()->check(es::non_negative());
   app.add_option("--replay-timeout", f.replay_timeout_s, "Seconds without an ack before the replay is presumed gone")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()->check(es::positive());
   app.add_option("--connect-timeout", f.connect_timeout_s,
                  "Seconds to wait for es-replay and then es-learner before giving up with an error (0: no limit)")
-      ->capture_default_str()->check(CLI::NonNegativeNumber);
+      ->capture_default_str()->check(es::non_negative());
   app.add_option("--status-every", f.status_every_s, "Seconds between status lines on stderr")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()->check(es::positive());
 }
 
 }  // namespace
@@ -75,6 +75,11 @@ int main(int argc, char** argv) {
   es::add_train_flags(app, config);
   add_actor_flags(app, flags);
   if (const auto exit_code = es::parse_command_line(app, config, argc, argv, "es-actor")) return *exit_code;
+  if (flags.transitions_per_message % flags.envs != 0) {  // refused before connecting, not once weights arrive
+    es::print_error("es-actor", "--transitions-per-message " + std::to_string(flags.transitions_per_message) +
+                                    " is not a multiple of --envs " + std::to_string(flags.envs));
+    return 2;
+  }
   const std::string peer_id = "actor-" + std::to_string(flags.actor_id);
   auto log = std::make_shared<spdlog::logger>(peer_id, std::make_shared<spdlog::sinks::stderr_color_sink_mt>());
   log->flush_on(spdlog::level::info);

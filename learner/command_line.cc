@@ -16,6 +16,25 @@ void on_signal(int) { g_stop.store(true); }
 
 }  // namespace
 
+namespace {
+
+CLI::Validator bound(bool allow_zero) {
+  const std::string rule = allow_zero ? "must be >= 0" : "must be > 0";
+  return CLI::Validator(
+      [allow_zero, rule](const std::string& text) -> std::string {
+        double value = 0;
+        if (!CLI::detail::lexical_cast(text, value)) return "not a number: " + text;
+        const bool ok = allow_zero ? value >= 0 : value > 0;  // false for NaN either way
+        return ok ? std::string() : rule + ", got " + text;
+      },
+      allow_zero ? "NONNEGATIVE" : "POSITIVE");
+}
+
+}  // namespace
+
+CLI::Validator positive() { return bound(false); }
+CLI::Validator non_negative() { return bound(true); }
+
 void print_error(const std::string& program, const std::string& what) {
   std::string line(what);
   std::replace(line.begin(), line.end(), '\n', ' ');

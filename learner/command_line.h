@@ -22,6 +22,11 @@ namespace es {
 std::optional<int> parse_command_line(CLI::App& app, TrainConfig& config, int argc, char** argv,
                                       const std::string& program);
 
+// Flag checks that say "must be > 0" / "must be >= 0" (CLI11's own print their range up to the type's maximum)
+// and refuse NaN.
+CLI::Validator positive();
+CLI::Validator non_negative();
+
 // Prints what as the one line "<program>: error: <what>" (MuJoCo's parser messages span several).
 void print_error(const std::string& program, const std::string& what);
 

@@ -12,13 +12,13 @@ void add_fleet_flags(CLI::App& app, es::FleetConfig& f) {
   app.add_option("--weights-bind", f.weights_bind, "Where to publish weights for the actors")
       ->capture_default_str()->configurable(false);
   app.add_option("--publish-every", f.publish_every, "Updates between weight publishes")->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(es::positive());
   app.add_option("--prefetch", f.prefetch, "Sample requests in flight")->capture_default_str()
       ->check(CLI::Range(1, 64));
   app.add_option("--replay-timeout", f.replay_timeout_s, "Seconds without a reply before the replay is presumed gone")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()->check(es::positive());
   app.add_option("--fleet-every", f.fleet_every_s, "Seconds between fleet.csv rows")->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(es::positive());
 }
 
 }  // namespace

@@ -1,27 +1,8 @@
 #!/usr/bin/env bash
 # Bad input to es-train ends with one clear error line and a non-zero exit, never a crash or a hang.
 set -u
-es_train=$1
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-failures=0
-
-# expect_error NEEDLE ARGS...: non-zero exit (not a signal), exactly one stderr line, containing NEEDLE.
-expect_error() {
-  local needle=$1
-  shift
-  timeout 30 "$es_train" "$@" >"$tmp/out" 2>"$tmp/err"
-  local rc=$?
-  local lines
-  lines=$(grep -c . "$tmp/err")
-  if [ $rc -eq 0 ] || [ $rc -ge 124 ] || [ "$lines" -ne 1 ] || ! grep -qiF -- "$needle" "$tmp/err"; then
-    echo "FAIL: es-train $* -> rc=$rc, $lines stderr lines (want 1 containing '$needle'):"
-    sed 's/^/    /' "$tmp/err"
-    failures=$((failures + 1))
-  else
-    echo "ok: es-train $* -> rc=$rc: $(cat "$tmp/err")"
-  fi
-}
+program=$1
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 expect_error "--no-such-flag" --no-such-flag 3 --run-dir "$tmp/r1"
 expect_error "steps" --steps abc --run-dir "$tmp/r2"
@@ -44,9 +25,8 @@ for d in r5 r6 r7 r8 r11 r12 r13 r14; do
   if [ -e "$tmp/$d" ]; then echo "FAIL: a refused run left $tmp/$d behind"; failures=$((failures + 1)); fi
 done
 
-if ! "$es_train" --help | grep -q -- "--es-alpha.*0.2"; then
+if ! "$program" --help | grep -q -- "--es-alpha.*0.2"; then
   echo "FAIL: --help does not list --es-alpha with its default"
   failures=$((failures + 1))
 fi
-[ $failures -eq 0 ] && echo "all es-train CLI checks passed"
-exit $failures
+finish_checks es-train
