@@ -14,10 +14,6 @@ std::atomic<bool> g_stop{false};
 
 void on_signal(int) { g_stop.store(true); }
 
-}  // namespace
-
-namespace {
-
 CLI::Validator bound(bool allow_zero) {
   const std::string rule = allow_zero ? "must be >= 0" : "must be > 0";
   return CLI::Validator(
