@@ -23,6 +23,7 @@ import itertools
 import json
 import os
 import platform
+import random
 import shutil
 import signal
 import socket
@@ -99,14 +100,24 @@ def spawned(cmd, log_path):
 
 
 def free_ports(n):
-    """n loopback ports free right now (held open together, so they differ)."""
-    socks = [socket.socket() for _ in range(n)]
-    for s in socks:
-        s.bind(("127.0.0.1", 0))
-    ports = [s.getsockname()[1] for s in socks]
-    for s in socks:
-        s.close()
-    return ports
+    """n consecutive loopback ports free right now, below the kernel's ephemeral range (where any outgoing
+    connection, even one retrying these very ports, could take one before the server binds it)."""
+    with open("/proc/sys/net/ipv4/ip_local_port_range") as f:
+        low = int(f.read().split()[0])
+    rng = random.Random()
+    for _ in range(100):
+        base = rng.randrange(20000, low - n)
+        socks = [socket.socket() for _ in range(n)]
+        try:
+            for i, s in enumerate(socks):
+                s.bind(("127.0.0.1", base + i))
+            return [base + i for i in range(n)]
+        except OSError:
+            continue
+        finally:
+            for s in socks:
+                s.close()
+    raise RuntimeError(f"no {n} free ports in 20000-{low}")
 
 
 def rss_bytes(pid):

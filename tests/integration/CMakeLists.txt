@@ -1,6 +1,6 @@
 # The distributed mode, labelled `integration` (ctest -L integration): its seams in one process over loopback,
 # then real es-replay / es-learner / es-actor processes, each scenario script starting what it needs on loopback
-# ports in 20000-40000 and killing it all on exit.
+# ports from 20000 up to the kernel's ephemeral range and killing it all on exit.
 add_executable(integration_test seams_test.cc fleet_parts_test.cc)
 target_link_libraries(integration_test PRIVATE es_learner_net es_replay_server GTest::gtest GTest::gtest_main)
 gtest_discover_tests(integration_test TEST_PREFIX integration. DISCOVERY_TIMEOUT 60

@@ -5,6 +5,7 @@
 #include <spdlog/sinks/null_sink.h>
 
 #include <chrono>
+#include <fstream>
 #include <random>
 #include <thread>
 
@@ -30,10 +31,16 @@ wire::Identity identity(wire::Role role, const std::string& peer_id, const std::
   return {.role = role, .peer_id = peer_id, .env_id = env, .obs_dim = kObs, .act_dim = kAct, .algo = "td3"};
 }
 
-// A random port in the tests' range, 20000-40000, so tests running side by side rarely meet.
+// A random port from 20000 up to the kernel's ephemeral range, so tests running side by side rarely meet and no
+// outgoing connection's local end takes it first (one retrying a connect to it could: TCP self-connect).
 int random_port() {
+  static const int below_ephemeral = [] {
+    int low = 32768;
+    std::ifstream("/proc/sys/net/ipv4/ip_local_port_range") >> low;
+    return low - 2;  // room for port + 1
+  }();
   static std::mt19937 rng(std::random_device{}());
-  return std::uniform_int_distribution<int>(20000, 39999)(rng);
+  return std::uniform_int_distribution<int>(20000, below_ephemeral - 1)(rng);
 }
 
 std::string endpoint(int port) { return "tcp://127.0.0.1:" + std::to_string(port); }
