@@ -15,6 +15,8 @@ namespace es::env {
 namespace {
 
 using testing::contact_options;
+using testing::expect_termination_on_step_1000_is_not_truncation;
+using testing::expect_truncation_at_step_1000;
 using testing::make_mujoco_env;
 using testing::noise_options;
 using testing::qpos0_of;
@@ -202,22 +204,10 @@ TEST_P(AllTasks, TenThousandRandomStepsStayFinite) {
 
 TEST_P(AllTasks, TruncatesAtExactlyStep1000) {
   auto env = make_mujoco_env(facts().id, noise_options(0));
-  const std::vector<double> qpos0 = qpos0_of(*env), qvel0(env->model()->nv, 0.0), zero(facts().act_dim, 0.0);
   std::vector<double> obs(facts().obs_dim);
   Rng rng(1);
   env->reset(rng, obs);
-  for (int t = 1; t <= 1000; ++t) {
-    // Re-placing the body at qpos0 each step keeps it healthy however the dynamics would evolve.
-    env->set_state(qpos0, qvel0);
-    const StepResult r = env->step(zero, obs);
-    ASSERT_FALSE(r.terminated) << "step " << t;
-    ASSERT_EQ(r.truncated, t == 1000) << "step " << t;
-    ASSERT_EQ(env->elapsed_steps(), t);
-  }
-  EXPECT_THROW(env->step(zero, obs), std::logic_error);
-  env->reset(rng, obs);
-  EXPECT_EQ(env->elapsed_steps(), 0);
-  EXPECT_FALSE(env->step(zero, obs).truncated);
+  expect_truncation_at_step_1000(*env, qpos0_of(*env), std::vector<double>(env->model()->nv, 0.0), rng);
 }
 
 TEST_P(AllTasks, TerminationOnStep1000IsNotTruncation) {
@@ -227,14 +217,8 @@ TEST_P(AllTasks, TerminationOnStep1000IsNotTruncation) {
   std::vector<double> obs(facts().obs_dim);
   Rng rng(1);
   env->reset(rng, obs);
-  for (int t = 1; t < 1000; ++t) {
-    env->set_state(qpos0, qvel0);
-    ASSERT_FALSE(env->step(zero, obs).truncated);
-  }
-  env->set_state(testing::with(qpos0, facts().unhealthy_index, facts().unhealthy_value), qvel0);
-  const StepResult r = env->step(zero, obs);
-  EXPECT_TRUE(r.terminated);
-  EXPECT_FALSE(r.truncated);
+  ASSERT_NO_FATAL_FAILURE(expect_termination_on_step_1000_is_not_truncation(
+      *env, qpos0, qvel0, testing::with(qpos0, facts().unhealthy_index, facts().unhealthy_value)));
   EXPECT_THROW(env->step(zero, obs), std::logic_error);
 }
 

@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 
 #include <array>
-#include <cstring>
 #include <numbers>
 #include <vector>
 
@@ -14,8 +13,11 @@ namespace es::env {
 namespace {
 
 using testing::env_at;
+using testing::expect_control_cost_uses_unclipped_action;
+using testing::expect_reward_formula_on_contact;
 using testing::id_of;
 using testing::make_mujoco_env;
+using testing::sum_of_squares;
 using testing::with;
 
 constexpr const char* kId = "HalfCheetah-v2";
@@ -151,29 +153,16 @@ TEST(HalfCheetahReward, ForwardVelocityWithoutAliveBonus) {
 }
 
 TEST(HalfCheetahReward, ControlCostUsesTheUnclippedAction) {
-  auto a = env_at(kId, kQpos0, kZeroQvel);
-  auto b = env_at(kId, kQpos0, kZeroQvel);
-  Obs obs_a, obs_b;
-  const StepResult ra = a->step(std::vector{1.0, -0.5, -1.0, 0.25, 1.0, -1.0}, obs_a);
-  const StepResult rb = b->step(std::vector{2.0, -0.5, -3.0, 0.25, 1.5, -1.0}, obs_b);
-  EXPECT_EQ(std::memcmp(obs_a.data(), obs_b.data(), sizeof obs_a), 0);
-  EXPECT_NEAR(ra.reward - rb.reward, 0.1 * ((4.0 + 9.0 + 2.25) - (1.0 + 1.0 + 1.0)), 1e-12);
+  expect_control_cost_uses_unclipped_action(kId, kQpos0, kZeroQvel, {1.0, -0.5, -1.0, 0.25, 1.0, -1.0},
+                                            {2.0, -0.5, -3.0, 0.25, 1.5, -1.0},
+                                            0.1 * ((4.0 + 9.0 + 2.25) - (1.0 + 1.0 + 1.0)));
 }
 
 TEST(HalfCheetahReward, MatchesFormulaOnContact) {
-  auto env = make_mujoco_env(kId);
-  Rng rng(3);
-  Obs obs;
-  env->reset(rng, obs);
   const std::vector a = {0.3, -0.5, 0.9, -0.2, 0.7, -0.1};
-  double control = 0.0;
-  for (double x : a) control += x * x;
-  for (int t = 0; t < 60; ++t) {
-    const double x_before = env->data()->qpos[0];
-    const StepResult r = env->step(a, obs);
-    ASSERT_NEAR(r.reward, (env->data()->qpos[0] - x_before) / 0.05 - 0.1 * control, 1e-9) << "step " << t;
-    ASSERT_FALSE(r.terminated);
-  }
+  const double control = sum_of_squares(a);
+  expect_reward_formula_on_contact(kId, a, 60, /*may_terminate=*/false,
+                                   [=](double dx) { return dx / 0.05 - 0.1 * control; });
 }
 
 TEST(HalfCheetahTermination, NeverTerminates) {

@@ -15,6 +15,10 @@
 namespace es::env {
 namespace {
 
+using testing::expect_control_cost_uses_unclipped_action;
+using testing::expect_reward_formula_on_contact;
+using testing::expect_termination_on_step_1000_is_not_truncation;
+using testing::expect_truncation_at_step_1000;
 using testing::kHopperQpos0;
 using testing::kZeroQvel;
 using testing::make_hopper;
@@ -97,30 +101,15 @@ TEST(HopperReward, ForwardVelocityTermIsDisplacementOverDt) {
 }
 
 TEST(HopperReward, MatchesFormulaWithActionOnContact) {
-  // From a noisy reset, standing on the floor, with a non-trivial action.
-  auto env = make_hopper();
-  Rng rng(3);
-  Obs obs;
-  env->reset(rng, obs);
-  const std::array a = {0.3, -0.5, 0.9};
-  for (int t = 0; t < 30; ++t) {
-    const double x_before = env->data()->qpos[0];
-    const StepResult r = env->step(a, obs);
-    const double expected = (env->data()->qpos[0] - x_before) / 0.008 + 1.0 - 1e-3 * (0.09 + 0.25 + 0.81);
-    ASSERT_NEAR(r.reward, expected, 1e-9) << "step " << t;
-    if (r.terminated) break;
-  }
+  // A non-trivial action, its control cost written out.
+  expect_reward_formula_on_contact("Hopper-v2", {0.3, -0.5, 0.9}, 30, /*may_terminate=*/true,
+                                   [](double dx) { return dx / 0.008 + 1.0 - 1e-3 * (0.09 + 0.25 + 0.81); });
 }
 
 TEST(HopperReward, ControlCostUsesTheUnclippedAction) {
   // MuJoCo clamps ctrl to ±1, so (2, ·, ·) and (1, ·, ·) move the hopper identically; only the cost differs.
-  auto a = hopper_at(kHopperQpos0, kZeroQvel);
-  auto b = hopper_at(kHopperQpos0, kZeroQvel);
-  Obs obs_a, obs_b;
-  const StepResult ra = a->step(std::array{1.0, -0.5, -1.0}, obs_a);
-  const StepResult rb = b->step(std::array{2.0, -0.5, -3.0}, obs_b);
-  EXPECT_EQ(std::memcmp(obs_a.data(), obs_b.data(), sizeof obs_a), 0);
-  EXPECT_NEAR(ra.reward - rb.reward, 1e-3 * ((4.0 + 0.25 + 9.0) - (1.0 + 0.25 + 1.0)), 1e-12);
+  expect_control_cost_uses_unclipped_action("Hopper-v2", kHopperQpos0, kZeroQvel, {1.0, -0.5, -1.0}, {2.0, -0.5, -3.0},
+                                            1e-3 * ((4.0 + 0.25 + 9.0) - (1.0 + 0.25 + 1.0)));
 }
 
 TEST(HopperReward, AliveBonusIsPaidOnTheTerminalStep) {
@@ -189,34 +178,13 @@ TEST(HopperTermination, DivergedPhysicsTerminatesWithZeroReward) {
 }
 
 TEST(HopperTimeLimit, TruncatesAtExactlyStep1000) {
-  auto env = hopper_at(kHopperQpos0, kZeroQvel);
-  Obs obs;
-  for (int t = 1; t <= 1000; ++t) {
-    // Re-placing the hopper upright each step keeps it healthy however the dynamics would evolve.
-    env->set_state(kHopperQpos0, kZeroQvel);
-    const StepResult r = env->step(kZeroAction, obs);
-    ASSERT_FALSE(r.terminated) << "step " << t;
-    ASSERT_EQ(r.truncated, t == 1000) << "step " << t;
-    ASSERT_EQ(env->elapsed_steps(), t);
-  }
-  EXPECT_THROW(env->step(kZeroAction, obs), std::logic_error);
   Rng rng(1);
-  env->reset(rng, obs);
-  EXPECT_EQ(env->elapsed_steps(), 0);
-  EXPECT_FALSE(env->step(kZeroAction, obs).truncated);
+  expect_truncation_at_step_1000(*hopper_at(kHopperQpos0, kZeroQvel), kHopperQpos0, kZeroQvel, rng);
 }
 
 TEST(HopperTimeLimit, TerminationOnTheLastStepIsNotTruncation) {
-  auto env = hopper_at(kHopperQpos0, kZeroQvel);
-  Obs obs;
-  for (int t = 1; t < 1000; ++t) {
-    env->set_state(kHopperQpos0, kZeroQvel);
-    ASSERT_FALSE(env->step(kZeroAction, obs).truncated);
-  }
-  env->set_state(with(kInAir, 2, -0.5), kZeroQvel);
-  const StepResult r = env->step(kZeroAction, obs);
-  EXPECT_TRUE(r.terminated);
-  EXPECT_FALSE(r.truncated);
+  expect_termination_on_step_1000_is_not_truncation(*hopper_at(kHopperQpos0, kZeroQvel), kHopperQpos0, kZeroQvel,
+                                                    with(kInAir, 2, -0.5));
 }
 
 TEST(HopperTimeLimit, StepAfterTerminationThrows) {

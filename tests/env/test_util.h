@@ -7,8 +7,10 @@
 
 #include <array>
 #include <atomic>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <memory>
 #include <numbers>
 #include <span>
@@ -87,6 +89,80 @@ inline std::vector<double> qpos0_of(const MujocoEnv& env) {
 inline std::vector<double> with(std::vector<double> v, int i, double x) {
   v[i] = x;
   return v;
+}
+
+// Σ x², what a control cost weights.
+inline double sum_of_squares(std::span<const double> v) {
+  double sum = 0.0;
+  for (double x : v) sum += x * x;
+  return sum;
+}
+
+// A step from (qpos, qvel) under two actions MuJoCo clamps alike: identical obs bits, rewards cost_difference apart.
+inline void expect_control_cost_uses_unclipped_action(const std::string& id, std::span<const double> qpos,
+                                                      std::span<const double> qvel, const std::vector<double>& clipped,
+                                                      const std::vector<double>& unclipped, double cost_difference) {
+  SCOPED_TRACE(id);
+  auto a = env_at(id, qpos, qvel);
+  auto b = env_at(id, qpos, qvel);
+  std::vector<double> obs_a(a->spec().obs_dim), obs_b(b->spec().obs_dim);
+  const StepResult ra = a->step(clipped, obs_a);
+  const StepResult rb = b->step(unclipped, obs_b);
+  EXPECT_EQ(std::memcmp(obs_a.data(), obs_b.data(), obs_a.size() * sizeof(double)), 0);
+  EXPECT_NEAR(ra.reward - rb.reward, cost_difference, 1e-12);
+}
+
+// From a seed-3 noisy reset, `action` for `steps` steps (fewer if may_terminate): each reward is reward_of(rootx's dx).
+inline void expect_reward_formula_on_contact(const std::string& id, const std::vector<double>& action, int steps,
+                                             bool may_terminate, const std::function<double(double dx)>& reward_of) {
+  SCOPED_TRACE(id);
+  auto env = make_mujoco_env(id);
+  Rng rng(3);
+  std::vector<double> obs(env->spec().obs_dim);
+  env->reset(rng, obs);
+  for (int t = 0; t < steps; ++t) {
+    const double x_before = env->data()->qpos[0];
+    const StepResult r = env->step(action, obs);
+    ASSERT_NEAR(r.reward, reward_of(env->data()->qpos[0] - x_before), 1e-9) << "step " << t;
+    if (r.terminated) {
+      ASSERT_TRUE(may_terminate) << "terminated at step " << t;
+      return;
+    }
+  }
+}
+
+// Re-placed at (qpos, qvel) each step to stay healthy, a reset env truncates on step 1000 only, then throws till reset.
+inline void expect_truncation_at_step_1000(MujocoEnv& env, std::span<const double> qpos, std::span<const double> qvel,
+                                           Rng& rng) {
+  std::vector<double> obs(env.spec().obs_dim);
+  const std::vector<double> zero(env.spec().act_dim, 0.0);
+  for (int t = 1; t <= 1000; ++t) {
+    env.set_state(qpos, qvel);
+    const StepResult r = env.step(zero, obs);
+    ASSERT_FALSE(r.terminated) << "step " << t;
+    ASSERT_EQ(r.truncated, t == 1000) << "step " << t;
+    ASSERT_EQ(env.elapsed_steps(), t);
+  }
+  EXPECT_THROW(env.step(zero, obs), std::logic_error);
+  env.reset(rng, obs);
+  EXPECT_EQ(env.elapsed_steps(), 0);
+  EXPECT_FALSE(env.step(zero, obs).truncated);
+}
+
+// 999 healthy steps at (qpos, qvel), then step 1000 from unhealthy_qpos terminates a reset env without truncating it.
+inline void expect_termination_on_step_1000_is_not_truncation(MujocoEnv& env, std::span<const double> qpos,
+                                                              std::span<const double> qvel,
+                                                              std::span<const double> unhealthy_qpos) {
+  std::vector<double> obs(env.spec().obs_dim);
+  const std::vector<double> zero(env.spec().act_dim, 0.0);
+  for (int t = 1; t < 1000; ++t) {
+    env.set_state(qpos, qvel);
+    ASSERT_FALSE(env.step(zero, obs).truncated);
+  }
+  env.set_state(unhealthy_qpos, qvel);
+  const StepResult r = env.step(zero, obs);
+  EXPECT_TRUE(r.terminated);
+  EXPECT_FALSE(r.truncated);
 }
 
 // A fresh directory, unique per process (ctest may run tests in parallel), removed on destruction.

@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <array>
-#include <cstring>
 #include <vector>
 
 #include "tests/env/test_util.h"
@@ -14,9 +13,12 @@ namespace es::env {
 namespace {
 
 using testing::env_at;
+using testing::expect_control_cost_uses_unclipped_action;
+using testing::expect_reward_formula_on_contact;
 using testing::id_of;
 using testing::kDeg;
 using testing::make_mujoco_env;
+using testing::sum_of_squares;
 using testing::with;
 
 constexpr const char* kId = "Walker2d-v2";
@@ -167,29 +169,16 @@ TEST(Walker2dReward, ForwardVelocityPlusAliveBonus) {
 
 TEST(Walker2dReward, ControlCostUsesTheUnclippedAction) {
   // MuJoCo clamps ctrl to ±1, so both actions move the walker identically; only the cost differs.
-  auto a = env_at(kId, kQpos0, kZeroQvel);
-  auto b = env_at(kId, kQpos0, kZeroQvel);
-  Obs obs_a, obs_b;
-  const StepResult ra = a->step(std::vector{1.0, -0.5, -1.0, 0.25, 1.0, -1.0}, obs_a);
-  const StepResult rb = b->step(std::vector{2.0, -0.5, -3.0, 0.25, 1.5, -1.0}, obs_b);
-  EXPECT_EQ(std::memcmp(obs_a.data(), obs_b.data(), sizeof obs_a), 0);
-  EXPECT_NEAR(ra.reward - rb.reward, 1e-3 * ((4.0 + 9.0 + 2.25) - (1.0 + 1.0 + 1.0)), 1e-12);
+  expect_control_cost_uses_unclipped_action(kId, kQpos0, kZeroQvel, {1.0, -0.5, -1.0, 0.25, 1.0, -1.0},
+                                            {2.0, -0.5, -3.0, 0.25, 1.5, -1.0},
+                                            1e-3 * ((4.0 + 9.0 + 2.25) - (1.0 + 1.0 + 1.0)));
 }
 
 TEST(Walker2dReward, MatchesFormulaOnContact) {
-  auto env = make_mujoco_env(kId);
-  Rng rng(3);
-  Obs obs;
-  env->reset(rng, obs);
   const std::vector a = {0.3, -0.5, 0.9, -0.2, 0.7, -0.1};
-  double control = 0.0;
-  for (double x : a) control += x * x;
-  for (int t = 0; t < 60; ++t) {
-    const double x_before = env->data()->qpos[0];
-    const StepResult r = env->step(a, obs);
-    ASSERT_NEAR(r.reward, (env->data()->qpos[0] - x_before) / 0.008 + 1.0 - 1e-3 * control, 1e-9) << "step " << t;
-    if (r.terminated) break;
-  }
+  const double control = sum_of_squares(a);
+  expect_reward_formula_on_contact(kId, a, 60, /*may_terminate=*/true,
+                                   [=](double dx) { return dx / 0.008 + 1.0 - 1e-3 * control; });
 }
 
 TEST(Walker2dTermination, HeightStrictlyBetweenPointEightAndTwo) {
