@@ -11,8 +11,9 @@ expect_error "--connect-timeout: must be >= 0, got -1" --connect-timeout -1 --en
 expect_error "--connect-timeout: must be >= 0, got nan" --connect-timeout nan --env Hopper-v2
 expect_error "unknown env 'Foo-v9'" --env Foo-v9
 
-# Nothing listens on this port (the kernel gave it out and it was closed again).
-port=$(python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+# Nothing listens on this port.
+source "$(dirname "${BASH_SOURCE[0]}")/../free_ports.sh"
+port=$(free_base_port 1) || exit 1
 start=$(date +%s)
 timeout 30 "$program" --env Hopper-v2 --replay "tcp://127.0.0.1:$port" --connect-timeout 2 >"$tmp/out" 2>"$tmp/err"
 rc=$?

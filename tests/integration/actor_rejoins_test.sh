@@ -3,7 +3,7 @@
 # restarted under the same id, rejoins and acts with the current weights at once.
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
-base=$(free_base_port 3)
+base=$(free_base_port 3) || fail "no free ports for this scenario"
 actors=tcp://127.0.0.1:$base learners=tcp://127.0.0.1:$((base + 1)) weights=tcp://127.0.0.1:$((base + 2))
 train=$tmp/run/train.csv
 updates() { csv_last "$train" updates; }

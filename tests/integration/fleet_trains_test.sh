@@ -5,7 +5,7 @@
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 run=$tmp/run
-base=$(free_base_port 3)
+base=$(free_base_port 3) || fail "no free ports for this scenario"
 spawn launch bash "$src/deploy/es-launch" --actors 2 --bin "$build" --run-dir "$run" --base-port "$base" \
   --learner-args "--fleet-every 1 --publish-every 20" --actor-args "--status-every 1" -- "${flags[@]}" --steps 5000
 group=${pid_of[launch]}

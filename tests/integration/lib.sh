@@ -111,23 +111,7 @@ wait_until() {
   fail "after ${secs} s: $what"
 }
 
-# A base port with `count` free ports from it (free: nothing accepts a connection), at random from 20000 up to
-# the kernel's ephemeral range: a port in that range can be taken at any time as the local end of some
-# connection, even of a client retrying a connect to that very port (TCP self-connect), and then bind fails.
-free_base_port() {
-  local count=$1 base i low
-  read -r low _ </proc/sys/net/ipv4/ip_local_port_range
-  [ "$low" -gt $((20000 + 100 * count)) ] || fail "the ephemeral port range starts at $low: no room below it"
-  for _ in $(seq 100); do
-    base=$((20000 + RANDOM % (low - 20000 - count)))
-    for ((i = 0; i < count; i++)); do
-      (exec 3<>"/dev/tcp/127.0.0.1/$((base + i))") 2>/dev/null && continue 2
-    done
-    echo "$base"
-    return
-  done
-  fail "no $count free ports in 20000-$low"
-}
+source "$(dirname "${BASH_SOURCE[0]}")/../free_ports.sh"
 
 # csv_last FILE COLUMN: the column's value in the last row (empty when there is none).
 csv_last() {

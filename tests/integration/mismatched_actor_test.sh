@@ -3,7 +3,7 @@
 # error line naming both envs, and the replay, which counts the refusal, serves on.
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
-base=$(free_base_port 3)
+base=$(free_base_port 3) || fail "no free ports for this scenario"
 actors=tcp://127.0.0.1:$base
 spawn replay "$replay_bin" "${flags[@]}" --actor-bind "$actors" --learner-bind "tcp://127.0.0.1:$((base + 1))"
 
