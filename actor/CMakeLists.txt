@@ -3,6 +3,7 @@ target_link_libraries(es_actor PUBLIC es_policy es_env)
 
 # An actor's ZeroMQ seams: transitions to es-replay, weights from es-learner.
 add_library(es_actor_net STATIC
+  patient_wait.cc
   replay_connection.cc
   replay_sink.cc
   weight_subscriber.cc

@@ -12,6 +12,7 @@
 #include <chrono>
 
 #include "actor/actor_loop.h"
+#include "actor/patient_wait.h"
 #include "actor/replay_sink.h"
 #include "actor/weight_subscriber.h"
 #include "learner/command_line.h"
@@ -101,14 +102,8 @@ int main(int argc, char** argv) {
     log->info("{} on {}: transitions to es-replay at {}, weights from es-learner at {}", peer_id, config.env,
               flags.replay, flags.learner);
     sink.connect(flags.connect_timeout_s);
-    const auto waiting_since = std::chrono::steady_clock::now();
-    if (!weights.wait_first(1.0)) log->info("waiting for weights from es-learner at {}", flags.learner);
-    while (!stop.load() && !weights.wait_first(1.0)) {
-      const std::chrono::duration<double> waited = std::chrono::steady_clock::now() - waiting_since;
-      if (flags.connect_timeout_s > 0 && waited.count() >= flags.connect_timeout_s)
-        throw std::runtime_error("no weights came from es-learner at " + flags.learner + " within " +
-                                 std::to_string(static_cast<int>(flags.connect_timeout_s)) + " s (--connect-timeout)");
-    }
+    es::wait_patiently([&] { return weights.wait_first(0.1); }, "weights from es-learner at " + flags.learner,
+                       flags.connect_timeout_s, stop, *log);
     if (stop.load()) return 0;
 
     es::ExplorationConfig exploration = config.exploration;

@@ -1,7 +1,10 @@
 #include "actor/replay_sink.h"
 
 #include <algorithm>
+#include <chrono>
 #include <stdexcept>
+
+#include "actor/patient_wait.h"
 
 namespace es {
 namespace {
@@ -25,19 +28,11 @@ ReplaySink::ReplaySink(zmq::context_t& context, std::string endpoint, const wire
 }
 
 void ReplaySink::connect(double timeout_s) {
-  const auto start = Clock::now();
-  double next_note_s = 1;  // an actor started before its replay is normal: say so after a second, then rarely
-  while (!connection_.in_session() && !stop_.load(std::memory_order_relaxed)) {
+  const auto in_session = [this] {
     pump(0.1);
-    const double waited_s = seconds_since(start);
-    if (timeout_s > 0 && waited_s >= timeout_s && !connection_.in_session())
-      throw std::runtime_error("no es-replay answered at " + connection_.endpoint() + " within " +
-                               std::to_string(static_cast<int>(timeout_s)) + " s (--connect-timeout)");
-    if (waited_s >= next_note_s) {
-      log_->info("waiting for es-replay at {} ({:.0f} s so far)", connection_.endpoint(), waited_s);
-      next_note_s = std::max(30.0, 2 * next_note_s);
-    }
-  }
+    return connection_.in_session();
+  };
+  wait_patiently(in_session, "es-replay at " + connection_.endpoint(), timeout_s, stop_, *log_);
 }
 
 bool ReplaySink::pump(double timeout_s) {

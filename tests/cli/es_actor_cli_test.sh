@@ -20,7 +20,7 @@ rc=$?
 took=$(($(date +%s) - start))
 if [ $rc -eq 0 ] || [ $rc -ge 124 ] || [ $took -gt 10 ]; then
   fail_check "es-actor with no replay and --connect-timeout 2 -> rc=$rc after $took s"
-elif ! grep -q "^es-actor: error: no es-replay answered at tcp://127.0.0.1:$port within 2 s" "$tmp/err"; then
+elif ! grep -q "^es-actor: error: gave up waiting for es-replay at tcp://127.0.0.1:$port after 2 s" "$tmp/err"; then
   fail_check "the timeout's error line does not name the endpoint: $(cat "$tmp/err")"
 else
   echo "ok: no replay, --connect-timeout 2 -> rc=$rc after $took s: $(grep error "$tmp/err")"
