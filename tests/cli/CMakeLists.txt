@@ -4,3 +4,4 @@ set_tests_properties(cli.es_train_bad_input PROPERTIES ENVIRONMENT "ES_MODEL_DIR
 add_test(NAME cli.es_actor_bad_input
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/es_actor_cli_test.sh $<TARGET_FILE:es-actor>)
 set_tests_properties(cli.es_actor_bad_input PROPERTIES ENVIRONMENT "ES_MODEL_DIR=${ES_MODEL_DIR}" TIMEOUT 120)
+add_test(NAME cli.flag_defaults COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/flag_defaults_test.sh)
