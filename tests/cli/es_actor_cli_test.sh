@@ -12,7 +12,7 @@ expect_error "--connect-timeout: must be >= 0, got nan" --connect-timeout nan --
 expect_error "unknown env 'Foo-v9'" --env Foo-v9
 
 # Nothing listens on this port.
-source "$(dirname "${BASH_SOURCE[0]}")/../free_ports.sh"
+source "$(dirname "${BASH_SOURCE[0]}")/../../deploy/free_ports.sh"
 port=$(free_base_port 1) || exit 1
 start=$(date +%s)
 timeout 30 "$program" --env Hopper-v2 --replay "tcp://127.0.0.1:$port" --connect-timeout 2 >"$tmp/out" 2>"$tmp/err"

@@ -111,7 +111,7 @@ wait_until() {
   fail "after ${secs} s: $what"
 }
 
-source "$(dirname "${BASH_SOURCE[0]}")/../free_ports.sh"
+source "$(dirname "${BASH_SOURCE[0]}")/../../deploy/free_ports.sh"
 
 # csv_last FILE COLUMN: the column's value in the last row (empty when there is none).
 csv_last() {

@@ -1,8 +1,8 @@
 # shellcheck shell=bash
-# Sourced by the shell tests. free_base_port COUNT prints a port with COUNT free ports from it (free: nothing
-# accepts a connection), at random from 20000 up to the kernel's ephemeral range; it fails when it finds none. Below
-# that range, no outgoing connection can hold one of them as its local end, not even a client retrying a connect
-# to that very port (TCP self-connect), so a server's bind cannot find it taken.
+# Sourced by es-launch and the shell tests. free_base_port COUNT prints a port with COUNT free ports from it
+# (free: nothing accepts a connection), at random from 20000 up to the kernel's ephemeral range; it fails when it
+# finds none. Below that range, no outgoing connection can hold one of them as its local end, not even a client
+# retrying a connect to that very port (TCP self-connect), so a server's bind cannot find it taken.
 free_base_port() {
   local count=$1 base i low
   read -r low _ </proc/sys/net/ipv4/ip_local_port_range
