@@ -57,13 +57,14 @@ def mlp(n_in, n_out, hidden=256):
 class Td3:
     """TD3 with K critics; es_alpha > 0 or actor_mean switches on ES-TD3's target and actor loss."""
 
-    def __init__(self, obs_dim, act_dim, max_action, critics, es_alpha, actor_mean):
+    def __init__(self, obs_dim, act_dim, max_action, critics, es_alpha, actor_mean, policy_noise=0.2):
         self.actor = torch.nn.Sequential(mlp(obs_dim, act_dim), torch.nn.Tanh())
         self.critics = torch.nn.ModuleList(mlp(obs_dim + act_dim, 1) for _ in range(critics))
         self.actor_t, self.critics_t = copy.deepcopy(self.actor), copy.deepcopy(self.critics)
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=3e-4)
         self.critic_opt = torch.optim.Adam(self.critics.parameters(), lr=3e-4)
         self.max_action, self.es_alpha, self.actor_mean = max_action, es_alpha, actor_mean
+        self.policy_noise = policy_noise
         self.updates = 0
 
     def act(self, obs):
@@ -73,7 +74,7 @@ class Td3:
     def update(self, s, a, r, s2, not_done):
         self.updates += 1
         with torch.no_grad():
-            noise = (torch.randn_like(a) * 0.2 * self.max_action).clamp(-0.5 * self.max_action, 0.5 * self.max_action)
+            noise = (torch.randn_like(a) * self.policy_noise * self.max_action).clamp(-0.5 * self.max_action, 0.5 * self.max_action)
             a2 = (self.actor_t(s2) * self.max_action + noise).clamp(-self.max_action, self.max_action)
             q2 = torch.cat([q(torch.cat([s2, a2], 1)) for q in self.critics_t], 1)
             next_v = q2.min(1, keepdim=True).values - self.es_alpha * q2.std(1, keepdim=True)
@@ -84,16 +85,18 @@ class Td3:
         loss.backward()
         self.critic_opt.step()
         if self.updates % 2:
-            return
+            return loss.item(), float("nan")
         sa_pi = torch.cat([s, self.actor(s) * self.max_action], 1)
         q_pi = torch.stack([q(sa_pi) for q in self.critics]).mean(0) if self.actor_mean else self.critics[0](sa_pi)
         self.actor_opt.zero_grad()
-        (-q_pi.mean()).backward()
+        actor_loss = -q_pi.mean()
+        actor_loss.backward()
         self.actor_opt.step()
         with torch.no_grad():
             for net, target in ((self.actor, self.actor_t), (self.critics, self.critics_t)):
                 for p, pt in zip(net.parameters(), target.parameters()):
                     pt.mul_(0.995).add_(0.005 * p)
+        return loss.item(), actor_loss.item()
 
 
 def evaluate(args, agent):

@@ -94,20 +94,26 @@ float CriticEnsemble::regress(const Eigen::Ref<const Matrix>& obs, const Eigen::
 }
 
 float CriticEnsemble::mean_q_action_gradient(const Eigen::Ref<const Matrix>& obs,
-                                             const Eigen::Ref<const Matrix>& action, Matrix* grad_action) {
+                                             const Eigen::Ref<const Matrix>& action, Matrix* grad_action,
+                                             int critics) {
+  const int n = critics == 0 ? size() : critics;
+  if (n < 1 || n > size())
+    throw std::invalid_argument("critic ensemble: the actor cannot follow " + std::to_string(n) + " of " +
+                                std::to_string(size()) + " critics");
   stage(obs, action);
-  grad_mean_.setConstant(1, obs.cols(), 1.0f / static_cast<float>(size()));
+  grad_mean_.setConstant(1, obs.cols(), 1.0f / static_cast<float>(n));
   for_each_critic([&](int k) {
+    if (k >= n) return;
     q_sum_[k] = critics_[k].forward_view(state_action_).sum();
     grad_action_[k] = critics_[k].backward(grad_mean_, /*want_param_grads=*/false, /*first_input_row=*/obs_dim_);
   });
   grad_action->setZero(action.rows(), action.cols());
   double q_sum = 0.0;
-  for (int k = 0; k < size(); ++k) {
+  for (int k = 0; k < n; ++k) {
     q_sum += q_sum_[k];
     *grad_action += grad_action_[k];
   }
-  return static_cast<float>(q_sum / static_cast<double>(size() * obs.cols()));
+  return static_cast<float>(q_sum / static_cast<double>(n * obs.cols()));
 }
 
 void CriticEnsemble::update_targets(float tau) {

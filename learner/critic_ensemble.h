@@ -35,10 +35,10 @@ class CriticEnsemble {
   // One Adam step of every critic on MSE(Q_k(s, a), target). Returns the summed loss; *q_mean = mean Q(s, a).
   float regress(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action,
                 const Eigen::Ref<const Matrix>& target, float* q_mean);
-  // d mean_k Q_k(s, a) / da (act x B) into *grad_action, without touching the critics' parameter gradients.
-  // Returns mean over k and the batch of Q_k(s, a).
+  // d mean_k Q_k(s, a) / da (act x B) into *grad_action, over the first `critics` critics (0: all K), without
+  // touching the critics' parameter gradients. Returns the mean over those k and the batch of Q_k(s, a).
   float mean_q_action_gradient(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action,
-                               Matrix* grad_action);
+                               Matrix* grad_action, int critics = 0);
   void update_targets(float tau);
 
   void save(BinaryWriter& w) const;

@@ -45,7 +45,7 @@ UpdateStats Td3::update(const TransitionBatch& batch) {
   // Delayed actor: ascend mean_k Q_k(s, π(s)), then move every target network.
   if (++updates_ % config_.policy_delay != 0) return stats;
   to_box(actor_.forward(batch.obs), &action_);
-  stats.actor_loss = -critics_.mean_q_action_gradient(batch.obs, action_, &grad_action_);
+  stats.actor_loss = -critics_.mean_q_action_gradient(batch.obs, action_, &grad_action_, config_.actor_critics);
   // dL/d(tanh output) = −(dQ/da ⊙ half_range) / B for L = −mean_j Q(s_j, π(s_j)).
   // (The factor goes through a member: Eigen would evaluate the expression into a heap temporary.)
   grad_scale_ = box_.half_range * (-1.0f / static_cast<float>(batch.size()));

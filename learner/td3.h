@@ -23,6 +23,8 @@ struct Td3Config {
   float policy_noise = 0.2f;  // target smoothing noise std, in units of the action half-range
   float noise_clip = 0.5f;    // and its clip, same units
   int policy_delay = 2;       // actor and target networks update every policy_delay critic steps
+  int actor_critics = 0;      // the actor ascends the mean of the first N critics: 0 = all K (the paper's Eq. 5),
+                              // 1 = Q1 alone (Fujimoto's TD3)
   EsConfig es;
   int threads = 1;            // learner threads (critics and layer products are shared); any count, same bits
 };
@@ -35,6 +37,8 @@ class Td3 final : public Agent {
   int64_t updates() const override { return updates_; }
   const nn::MlpSpec& policy_spec() const override { return actor_.spec(); }
   Eigen::Map<const Vector> policy_params() const override { return actor_.params(); }
+  // Read-only, for checks against other implementations (bench/td3_parity.py).
+  const CriticEnsemble& critics() const { return critics_; }
   void save(BinaryWriter& w) const override;
   void load(BinaryReader& r) override;
 

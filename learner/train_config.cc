@@ -45,6 +45,9 @@ void add_train_flags(CLI::App& app, TrainConfig& c) {
   app.add_option("--tau", c.td3.tau, "Polyak rate of the target networks")->capture_default_str()->check(CLI::Range(0.0, 1.0));
   app.add_option("--policy-noise", c.td3.policy_noise, "Target smoothing noise std (x half-range)")->capture_default_str();
   app.add_option("--noise-clip", c.td3.noise_clip, "Target smoothing noise clip (x half-range)")->capture_default_str();
+  app.add_option("--actor-critics", c.td3.actor_critics,
+                 "TD3: the actor ascends the mean of the first N critics; 0: all K (ES paper, Eq. 5), 1: Q1 (Fujimoto)")
+      ->capture_default_str();
   app.add_option("--policy-delay", c.td3.policy_delay, "Critic updates per actor update; 0: td3 2, sac 1, redq 20")->capture_default_str();
   app.add_option("--target-subset", c.sac.target_subset,
                  "sac/redq: critics in the target minimum, 0 = all; -1: sac 0, redq 2")->capture_default_str();
@@ -111,6 +114,8 @@ void finalize(TrainConfig& c) {
   require(c.td3.critics >= 2 && c.td3.critics <= 64, "--critics must be between 2 and 64");
   require(std::isfinite(c.td3.es.alpha) && c.td3.es.alpha >= 0, "--es-alpha must be a finite number >= 0");
   require(c.td3.policy_delay > 0, "--policy-delay must be positive");
+  require(c.td3.actor_critics >= 0 && c.td3.actor_critics <= c.td3.critics,
+          "--actor-critics must be between 0 (all) and --critics");
   require(c.td3.threads >= 1, "--threads must be at least 1");
   require(c.sac.target_subset == 0 || (c.sac.target_subset >= 2 && c.sac.target_subset <= c.td3.critics),
           "--target-subset must be 0 (all) or between 2 and --critics");

@@ -21,7 +21,8 @@ expect_error "--gamma must be in [0, 1]" --gamma nan --run-dir "$tmp/r11"
 expect_error "--es-alpha must be a finite number >= 0" --es-alpha nan --run-dir "$tmp/r12"
 expect_error "--actor-lr must be a finite number > 0" --actor-lr -0.001 --run-dir "$tmp/r13"
 expect_error "tau" --tau 2 --run-dir "$tmp/r14"
-for d in r5 r6 r7 r8 r11 r12 r13 r14; do
+expect_error "--actor-critics must be between 0 (all) and --critics" --actor-critics 3 --run-dir "$tmp/r15"
+for d in r5 r6 r7 r8 r11 r12 r13 r14 r15; do
   if [ -e "$tmp/$d" ]; then echo "FAIL: a refused run left $tmp/$d behind"; failures=$((failures + 1)); fi
 done
 

@@ -8,7 +8,6 @@
 #include <sstream>
 
 #include "common/policy.h"
-#include "learner/critic_ensemble.h"
 #include "learner/tanh_gaussian.h"
 #include "tests/learner/bandit.h"
 
@@ -114,29 +113,6 @@ TEST(RandomSubset, DrawsDistinctCriticsUniformly) {
   for (int c : counts) EXPECT_NEAR(c, 4000, 300);
   random_subset(0, rng, &pool, &out);
   EXPECT_TRUE(out.empty());
-}
-
-TEST(CriticEnsemble, SubsetTargetIsTheMinimumOverTheChosenTargetCriticsByHand) {
-  Rng rng(1);
-  CriticEnsemble critics(2, 1, 4, {8}, 1e-3f, rng);
-  Matrix next_obs(2, 3), next_action(1, 3);
-  next_obs << 0.1f, -0.2f, 0.3f, 0.5f, 0.0f, -0.7f;
-  next_action << 0.2f, -0.9f, 0.4f;
-  Matrix sa(3, 3);
-  sa << next_obs, next_action;
-  Matrix q(4, 3);
-  for (int k = 0; k < 4; ++k) {
-    nn::Mlp t = critics.target(k);
-    q.row(k) = t.forward(sa);
-  }
-  const std::vector<int> subset = {3, 1};
-  Matrix v;
-  const float disagreement = critics.next_value(next_obs, next_action, {.alpha = 0.0f}, subset, &v);
-  for (int j = 0; j < 3; ++j) EXPECT_FLOAT_EQ(v(j), std::min(q(3, j), q(1, j))) << "sample " << j;
-  // The reported disagreement is over all four critics, not the subset.
-  Matrix all;
-  EXPECT_FLOAT_EQ(critics.next_value(next_obs, next_action, {.alpha = 0.0f}, {}, &all), disagreement);
-  for (int j = 0; j < 3; ++j) EXPECT_FLOAT_EQ(all(j), q.col(j).minCoeff());
 }
 
 SacConfig small(int critics, int subset, float es_alpha) {

@@ -1,0 +1,78 @@
+#include "learner/critic_ensemble.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+#include "common/rng.h"
+
+namespace es {
+namespace {
+
+TEST(CriticEnsemble, SubsetTargetIsTheMinimumOverTheChosenTargetCriticsByHand) {
+  Rng rng(1);
+  CriticEnsemble critics(2, 1, 4, {8}, 1e-3f, rng);
+  Matrix next_obs(2, 3), next_action(1, 3);
+  next_obs << 0.1f, -0.2f, 0.3f, 0.5f, 0.0f, -0.7f;
+  next_action << 0.2f, -0.9f, 0.4f;
+  Matrix sa(3, 3);
+  sa << next_obs, next_action;
+  Matrix q(4, 3);
+  for (int k = 0; k < 4; ++k) {
+    nn::Mlp t = critics.target(k);
+    q.row(k) = t.forward(sa);
+  }
+  const std::vector<int> subset = {3, 1};
+  Matrix v;
+  const float disagreement = critics.next_value(next_obs, next_action, {.alpha = 0.0f}, subset, &v);
+  for (int j = 0; j < 3; ++j) EXPECT_FLOAT_EQ(v(j), std::min(q(3, j), q(1, j))) << "sample " << j;
+  // The reported disagreement is over all four critics, not the subset.
+  Matrix all;
+  EXPECT_FLOAT_EQ(critics.next_value(next_obs, next_action, {.alpha = 0.0f}, {}, &all), disagreement);
+  for (int j = 0; j < 3; ++j) EXPECT_FLOAT_EQ(all(j), q.col(j).minCoeff());
+}
+
+// mean over the first n critics of Q_k(s, a), summed over the batch, in double for the differences.
+double mean_q_sum(const CriticEnsemble& critics, int n, const Matrix& obs, const Matrix& action) {
+  Matrix sa(obs.rows() + action.rows(), obs.cols());
+  sa << obs, action;
+  double total = 0.0;
+  for (int k = 0; k < n; ++k) {
+    nn::Mlp q = critics.critic(k);
+    total += q.forward(sa).cast<double>().sum();
+  }
+  return total / n;
+}
+
+TEST(CriticEnsemble, ActionGradientOfTheFirstNCriticsMatchesFiniteDifferences) {
+  Rng rng(2);
+  CriticEnsemble critics(3, 2, 4, {16, 16}, 1e-3f, rng);
+  Matrix obs(3, 5), action(2, 5);
+  for (Eigen::Index i = 0; i < obs.size(); ++i) obs.data()[i] = static_cast<float>(rng.normal());
+  for (Eigen::Index i = 0; i < action.size(); ++i) action.data()[i] = static_cast<float>(rng.uniform(-1, 1));
+  for (int n : {1, 2, 4}) {
+    Matrix grad;
+    const float q_mean = critics.mean_q_action_gradient(obs, action, &grad, n);
+    EXPECT_NEAR(q_mean, mean_q_sum(critics, n, obs, action) / 5, 1e-5) << n << " critics";
+    ASSERT_EQ(grad.rows(), 2);
+    ASSERT_EQ(grad.cols(), 5);
+    const double h = 1e-3;  // small, so that no ReLU of 16-wide layers changes side
+    for (Eigen::Index i = 0; i < action.size(); ++i) {
+      Matrix up = action, down = action;
+      up.data()[i] += static_cast<float>(h);
+      down.data()[i] -= static_cast<float>(h);
+      const double numeric = (mean_q_sum(critics, n, obs, up) - mean_q_sum(critics, n, obs, down)) / (2 * h);
+      EXPECT_NEAR(grad.data()[i], numeric, 2e-3 + 1e-2 * std::abs(numeric)) << n << " critics, entry " << i;
+    }
+  }
+  // 0 means all of them.
+  Matrix all, four;
+  critics.mean_q_action_gradient(obs, action, &all, 0);
+  critics.mean_q_action_gradient(obs, action, &four, 4);
+  EXPECT_EQ(all, four);
+  Matrix ignored;
+  EXPECT_THROW(critics.mean_q_action_gradient(obs, action, &ignored, 5), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace es
