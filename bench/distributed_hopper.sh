@@ -2,7 +2,7 @@
 # Learning benchmark (not a test): distributed ES-TD3 (K=2, alpha=0.2) on Hopper-v2 for 300k fleet env steps,
 # es-replay + es-learner + 2 es-actors on this machine through es-launch. Prints the best evaluation return
 # (eval.csv) and the fleet's figures (fleet.csv): transitions/s in, updates/s, weight lag and where time waits.
-# Usage: bench/distributed_hopper.sh [out-dir] [extra training flags...]
+# Usage: bench/distributed_hopper.sh [out-dir] [training flags, which replace the defaults above...]
 # Environment: STEPS (300000), ACTORS (2), SEED (0), BUILD (the repository's build/).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -14,9 +14,11 @@ seed=${SEED:-0}
 build=${BUILD:-$root/build}
 [ -x "$build/learner/es-learner" ] || bash "$root/deploy/build.sh"
 echo "benchmark: distributed ES-TD3 K=2 alpha=0.2, Hopper-v2, $steps steps, $actors actors, seed $seed -> $out"
+source "$root/deploy/flag_defaults.sh"
+defaults=(--env Hopper-v2 --algo td3 --critics 2 --es-alpha 0.2 --steps "$steps" --seed "$seed")
+merge_defaults defaults "$@"  # the extra flags replace these defaults: es-learner refuses a flag given twice
 status=0
-"$root/deploy/es-launch" --actors "$actors" --bin "$build" --run-dir "$out" -- --env Hopper-v2 --algo td3 \
-  --critics 2 --es-alpha 0.2 --steps "$steps" --seed "$seed" "$@" || status=$?
+"$root/deploy/es-launch" --actors "$actors" --bin "$build" --run-dir "$out" -- "${merged[@]}" || status=$?
 [ "$status" = 0 ] || echo "es-launch exited with status $status (see $out/logs)"
 
 python3 - "$out" <<'EOF'
