@@ -48,13 +48,13 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   const std::vector<double> low(act_dim, -half_range), high(act_dim, half_range);
-  es::Td3 agent(obs_dim, es::ActionBox(low, high), config, seed);
+  const es::ActionBox box(low, high);
+  es::Td3 agent(obs_dim, box, config, seed);
   std::ofstream out(out_path, std::ios::binary);
   const int32_t header[] = {obs_dim, act_dim, config.critics, batch, updates, config.hidden[0], config.hidden[1],
                            config.actor_critics};
   out.write(reinterpret_cast<const char*>(header), sizeof(header));
   out.write(reinterpret_cast<const char*>(&config.es.alpha), sizeof(float));
-  const es::ActionBox box(low, high);
   put(out, box.low);
   put(out, box.high);
   put(out, agent.policy_params());
