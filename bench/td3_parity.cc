@@ -5,7 +5,7 @@
 //
 // File layout (little-endian): int32 obs, act, K, B, N, H1, H2, actor critics, float32 es_alpha, then float32 arrays:
 // low[act], high[act], actor params, K critic params, then per update obs, action, reward, next_obs, terminated
-// (each column-major, features × B), then per update critic_loss, actor_loss (NaN when skipped), q_mean; then the
+// (each column-major, features × B), then per update critic_loss and actor_loss (NaN when skipped); then the
 // final actor, K critics and K target critics. (The actor target is checked through the later updates' targets.)
 
 #include <CLI/CLI.hpp>
@@ -77,7 +77,7 @@ int main(int argc, char** argv) {
     }
     for (const es::Matrix* m : {&b.obs, &b.action, &b.reward, &b.next_obs, &b.terminated}) put(out, *m);
     const es::UpdateStats s = agent.update(b);
-    stats.insert(stats.end(), {s.critic_loss, s.actor_loss, s.q_mean});
+    stats.insert(stats.end(), {s.critic_loss, s.actor_loss});
   }
   put(out, stats.data(), static_cast<Eigen::Index>(stats.size()));
   put(out, agent.policy_params());

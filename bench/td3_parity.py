@@ -59,7 +59,6 @@ def main():
     r = Reader(sys.argv[1])
     obs, act, k, b, n, _, _, actor_critics = (int(v) for v in r.take(np.int32, 8))
     assert actor_critics in (0, 1, k), "the reference's actor follows Q1 or all critics"
-
     alpha = float(r.take(np.float32, 1)[0])
     low, high = r.take(np.float32, act), r.take(np.float32, act)
     assert np.allclose(low, -high) and np.allclose(high, high[0]), "the reference handles a symmetric box only"
@@ -73,7 +72,7 @@ def main():
     for _ in range(n):
         s, a, rew, s2, term = (r.take(np.float32, rows * b).reshape(b, rows) for rows in (obs, act, 1, obs, 1))
         batches.append([torch.from_numpy(x.copy()) for x in (s, a, rew, s2, 1.0 - term)])
-    ours = r.take(np.float32, 3 * n).reshape(n, 3)
+    ours = r.take(np.float32, 2 * n).reshape(n, 2)
     print("update  critic_loss es-rl / torch      actor_loss es-rl / torch")
     for u, batch in enumerate(batches):
         c_loss, a_loss = agent.update(*batch)
