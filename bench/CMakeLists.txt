@@ -8,5 +8,5 @@ target_link_libraries(actor_bench PRIVATE es_actor_net es_learner)
 add_executable(replay_bench replay_bench.cc)
 target_link_libraries(replay_bench PRIVATE es_learner_net)
 
-add_executable(td3_parity td3_parity.cc)
-target_link_libraries(td3_parity PRIVATE es_learner)
+add_executable(update_parity update_parity.cc)
+target_link_libraries(update_parity PRIVATE es_learner)

@@ -71,10 +71,12 @@ class Td3:
         with torch.no_grad():
             return (self.actor(torch.as_tensor(obs)[None])[0] * self.max_action).numpy()
 
-    def update(self, s, a, r, s2, not_done):
+    def update(self, s, a, r, s2, not_done, normal=None):
+        """normal: the N(0, 1) draws behind the target smoothing noise (B x act); None draws them from torch."""
         self.updates += 1
         with torch.no_grad():
-            noise = (torch.randn_like(a) * self.policy_noise * self.max_action).clamp(-0.5 * self.max_action, 0.5 * self.max_action)
+            normal = torch.randn_like(a) if normal is None else normal
+            noise = (normal * self.policy_noise * self.max_action).clamp(-0.5 * self.max_action, 0.5 * self.max_action)
             a2 = (self.actor_t(s2) * self.max_action + noise).clamp(-self.max_action, self.max_action)
             q2 = torch.cat([q(torch.cat([s2, a2], 1)) for q in self.critics_t], 1)
             next_v = q2.min(1, keepdim=True).values - self.es_alpha * q2.std(1, keepdim=True)

@@ -161,20 +161,21 @@ class Sac:
         self.act = act
         self.es_alpha = es_alpha
 
-    def sample(self, s):
-        """a = tanh(μ + σε) and log π(a|s) with the tanh correction (the box is [−1, 1])."""
+    def sample(self, s, eps=None):
+        """a = tanh(μ + σε) and log π(a|s) with the tanh correction (the box is [−1, 1]); ε ~ N(0, 1) unless given."""
         mean, log_std = self.actor(s).split(self.act, 1)
         log_std = log_std.clamp(LOG_STD_MIN, LOG_STD_MAX)
-        eps = torch.randn_like(mean)
+        eps = torch.randn_like(mean) if eps is None else eps
         a = torch.tanh(mean + log_std.exp() * eps)
         log_prob = (-0.5 * eps ** 2 - log_std - 0.5 * math.log(2 * math.pi)
                     - torch.log(1.0 - a ** 2 + TANH_EPS)).sum(1)
         return a, log_prob
 
-    def update(self, s, a, r, s2, d):
+    def update(self, s, a, r, s2, d, eps_next=None, eps=None):
+        """One update; eps_next and eps are the draws for a' ~ π(s') and ã ~ π(s). Returns the two losses."""
         alpha = self.log_alpha.detach().exp()
         with torch.no_grad():
-            a2, log_prob2 = self.sample(s2)
+            a2, log_prob2 = self.sample(s2, eps_next)
             q_next = self.critics_target(torch.cat([s2, a2], 1))
             y = r + GAMMA * (1.0 - d) * (es_value(q_next, self.es_alpha) - alpha * log_prob2)
         q = self.critics(torch.cat([s, a], 1))
@@ -184,14 +185,16 @@ class Sac:
         self.critic_opt.step()
         polyak(self.critics_target, self.critics)
 
-        a_pi, log_prob = self.sample(s)
+        a_pi, log_prob = self.sample(s, eps)
         with frozen(self.critic_params):
             q_pi = self.critics(torch.cat([s, a_pi], 1)).mean(0)
-        step_on(self.actor_params, self.actor_opt, (alpha * log_prob - q_pi).mean())
+        actor_loss = (alpha * log_prob - q_pi).mean()
+        step_on(self.actor_params, self.actor_opt, actor_loss)
         alpha_loss = -(self.log_alpha * (log_prob.detach() + self.target_entropy)).mean()
         self.alpha_opt.zero_grad(set_to_none=True)
         alpha_loss.backward()
         self.alpha_opt.step()
+        return critic_loss.detach(), actor_loss.detach()
 
 
 ALGOS = {"td3": Td3, "sac": Sac}

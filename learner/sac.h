@@ -45,6 +45,8 @@ class Sac final : public Agent {
   int64_t updates() const override { return updates_; }
   const nn::MlpSpec& policy_spec() const override { return actor_.spec(); }
   Eigen::Map<const Vector> policy_params() const override { return actor_.params(); }
+  // Read-only, for checks against other implementations (bench/update_parity.py).
+  const CriticEnsemble& critics() const { return critics_; }
   void save(BinaryWriter& w) const override;
   void load(BinaryReader& r) override;
 
