@@ -19,7 +19,7 @@ Sac::Sac(int obs_dim, ActionBox box, SacConfig config, uint64_t seed)
       log_alpha_(Vector::Constant(1, std::log(config_.initial_alpha))),
       grad_log_alpha_(1),
       alpha_opt_(1, {.lr = config_.alpha_lr}),
-      all_critics_(static_cast<size_t>(config_.critics)) {
+      subset_pool_(static_cast<size_t>(config_.critics)) {
   if (config_.target_subset < 0 || config_.target_subset == 1 || config_.target_subset > config_.critics)
     throw std::invalid_argument("sac: --target-subset must be 0 (all) or between 2 and --critics");
   if (config_.policy_delay < 1) throw std::invalid_argument("sac: policy delay must be at least 1");
@@ -27,11 +27,11 @@ Sac::Sac(int obs_dim, ActionBox box, SacConfig config, uint64_t seed)
   if (config_.target_entropy == 0.0f) config_.target_entropy = -static_cast<float>(box_.dim());
   actor_.init_default(rng_);
   actor_.set_thread_pool(&pool_);
-  std::iota(all_critics_.begin(), all_critics_.end(), 0);
 }
 
 void random_subset(int m, Rng& rng, std::vector<int>* pool, std::vector<int>* out) {
   out->clear();
+  std::iota(pool->begin(), pool->end(), 0);
   const int n = static_cast<int>(pool->size());
   for (int i = 0; i < m; ++i) {
     const auto j = i + static_cast<int>(rng.below(static_cast<uint64_t>(n - i)));
@@ -49,7 +49,7 @@ UpdateStats Sac::update(const TransitionBatch& batch) {
 
   // Critics: a' ~ π(s'), the entropy bonus inside the bootstrap, the ES penalty on the ensemble.
   sample_tanh_gaussian(actor_.forward(batch.next_obs), box_, rng_, &draw_);
-  random_subset(config_.target_subset, rng_, &all_critics_, &subset_);
+  random_subset(config_.target_subset, rng_, &subset_pool_, &subset_);
   stats.ensemble_std = critics_.next_value(batch.next_obs, draw_.action, config_.es, subset_, &next_value_);
   next_value_ -= alpha * draw_.log_prob;
   target_.resize(1, b);

@@ -33,8 +33,9 @@ struct SacConfig {
   int threads = 1;              // learner threads (critics and layer products are shared); any count, same bits
 };
 
-// REDQ's target subset: *out = m distinct entries of *pool, uniformly (a partial Fisher–Yates shuffle of pool,
-// which keeps its entries permuted between calls). m = 0 leaves *out empty (all critics).
+// REDQ's target subset: *out = m distinct indices of 0 … pool->size()−1, uniformly, by a partial Fisher–Yates
+// shuffle of *pool, which is scratch: it is reset first, so the draw depends on rng alone and a resumed agent
+// (whose checkpoint holds the Rng) draws the subsets the saved one would have. m = 0 leaves *out empty (all critics).
 void random_subset(int m, Rng& rng, std::vector<int>* pool, std::vector<int>* out);
 
 class Sac final : public Agent {
@@ -63,7 +64,7 @@ class Sac final : public Agent {
   CriticEnsemble critics_;
   Vector log_alpha_, grad_log_alpha_;  // 1 entry; Vectors so Adam steps them like any parameter
   nn::Adam alpha_opt_;
-  std::vector<int> all_critics_, subset_;
+  std::vector<int> subset_pool_, subset_;
   // Workspace, sized once per batch size.
   TanhGaussianDraw draw_;
   Matrix next_value_, target_, grad_action_, grad_log_prob_, grad_out_;

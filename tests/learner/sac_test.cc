@@ -147,20 +147,26 @@ TEST(Sac, RedqConfigurationLearnsWithSubsetTargetsAndDelayedActor) {
   EXPECT_LT(policy_error(agent), 0.15);
 }
 
-TEST(Sac, SaveLoadContinuesBitForBit) {
+void expect_save_load_continues_bit_for_bit(const SacConfig& config) {
   Rng data(9);
-  Sac a(2, make_box({-1.0}, {1.0}), small(2, 0, 0.2f), 1);
+  Sac a(2, make_box({-1.0}, {1.0}), config, 1);
   for (int i = 0; i < 3; ++i) a.update(contextual_bandit(data, 32));
   std::stringstream s;
   BinaryWriter w(s);
   a.save(w);
-  Sac b(2, make_box({-1.0}, {1.0}), small(2, 0, 0.2f), 99);
+  Sac b(2, make_box({-1.0}, {1.0}), config, 99);
   BinaryReader r(s, "sac");
   b.load(r);
-  const TransitionBatch batch = contextual_bandit(data, 32);
-  for (int i = 0; i < 3; ++i) EXPECT_EQ(a.update(batch).critic_loss, b.update(batch).critic_loss);
+  TransitionBatch batch = contextual_bandit(data, 32);
+  batch.terminated.setZero();  // bootstrapped, so the target (REDQ: its subset) shows in the loss
+  for (int i = 0; i < 6; ++i) EXPECT_EQ(a.update(batch).critic_loss, b.update(batch).critic_loss) << "update " << i;
   EXPECT_EQ(a.alpha(), b.alpha());
 }
+
+TEST(Sac, SaveLoadContinuesBitForBit) { expect_save_load_continues_bit_for_bit(small(2, 0, 0.2f)); }
+
+// REDQ's target subsets after a load must be the ones the saved agent would have drawn.
+TEST(Sac, RedqSaveLoadContinuesBitForBit) { expect_save_load_continues_bit_for_bit(small(10, 2, 0.0f)); }
 
 TEST(Sac, RefusesABadSubsetSize) {
   EXPECT_THROW(Sac(2, make_box({-1.0}, {1.0}), small(4, 1, 0), 0), std::invalid_argument);
