@@ -37,7 +37,10 @@ ActorLoop::ActorLoop(std::vector<std::unique_ptr<env::Env>> envs, Policy policy,
   if (batch_size_ < 1 || batch_size_ % n != 0)
     throw std::invalid_argument("actor: transitions per message (" + std::to_string(batch_size_) +
                                 ") must be a positive multiple of the envs (" + std::to_string(n) + ")");
-  for (auto& env : envs) slots_.push_back({.env = std::move(env)});
+  for (auto& env : envs) {
+    const auto limit = static_cast<size_t>(std::max(env->spec().max_episode_steps, 1));
+    slots_.push_back({.env = std::move(env), .actions = std::vector<double>(limit * static_cast<size_t>(act_dim_))});
+  }
   obs_.resize(static_cast<size_t>(n * obs_dim_));
   next_obs_.resize(obs_.size());
   action_.resize(static_cast<size_t>(n * act_dim_));
@@ -47,9 +50,11 @@ ActorLoop::ActorLoop(std::vector<std::unique_ptr<env::Env>> envs, Policy policy,
 }
 
 void ActorLoop::begin_episode(int e) {
-  slots_[static_cast<size_t>(e)].env->reset(rng_, obs(e));
-  slots_[static_cast<size_t>(e)].episode_return = 0.0;
-  slots_[static_cast<size_t>(e)].episode_length = 0;
+  Slot& slot = slots_[static_cast<size_t>(e)];
+  slot.reset_rng = rng_;
+  slot.env->reset(rng_, obs(e));
+  slot.episode_return = 0.0;
+  slot.episode_length = 0;
 }
 
 bool ActorLoop::sync(PolicySource& source) {
@@ -85,6 +90,11 @@ std::span<const EpisodeEnd> ActorLoop::step(TransitionSink& sink) {
   ends_.clear();
   for (int e = 0; e < num_envs(); ++e) {
     Slot& slot = slots_[static_cast<size_t>(e)];
+    const auto recorded = static_cast<size_t>(slot.episode_length * act_dim_);
+    if (recorded == slot.actions.size())
+      throw std::logic_error("actor: " + slot.env->spec().id + " ran past its time limit of " +
+                             std::to_string(slot.env->spec().max_episode_steps) + " steps");
+    std::ranges::copy(action(e), slot.actions.begin() + static_cast<std::ptrdiff_t>(recorded));
     const env::StepResult result = slot.env->step(action(e), next_obs(e));
     ++steps_;
     ++slot.episode_length;
@@ -132,13 +142,56 @@ void ActorLoop::flush(TransitionSink& sink) {
 void ActorLoop::save(BinaryWriter& w) const {
   w.pod<int64_t>(steps_);
   rng_.save(w);
+  w.pod<int32_t>(num_envs());
+  for (int e = 0; e < num_envs(); ++e) {
+    const Slot& slot = slots_[static_cast<size_t>(e)];
+    slot.reset_rng.save(w);
+    w.pod<int64_t>(slot.episode_length);
+    w.pod<double>(slot.episode_return);
+    w.bytes(slot.actions.data(), sizeof(double) * static_cast<size_t>(slot.episode_length * act_dim_));
+    w.bytes(obs_.data() + e * obs_dim_, sizeof(double) * static_cast<size_t>(obs_dim_));
+  }
 }
 
-void ActorLoop::load(BinaryReader& r) {
+bool ActorLoop::replay_episode(int e, int64_t length, double episode_return, std::span<const double> saved_obs) {
+  Slot& slot = slots_[static_cast<size_t>(e)];
+  Rng replay_rng = slot.reset_rng;
+  slot.env->reset(replay_rng, obs(e));
+  slot.episode_return = 0.0;
+  for (slot.episode_length = 0; slot.episode_length < length; ++slot.episode_length) {
+    const std::span<const double> a(slot.actions.data() + slot.episode_length * act_dim_,
+                                    static_cast<size_t>(act_dim_));
+    const env::StepResult result = slot.env->step(a, next_obs(e));
+    if (result.terminated || result.truncated) return false;
+    slot.episode_return += result.reward;
+    std::ranges::copy(next_obs(e), obs(e).begin());
+  }
+  return slot.episode_return == episode_return && std::ranges::equal(obs(e), saved_obs);
+}
+
+int ActorLoop::load(BinaryReader& r) {
   steps_ = r.pod<int64_t>("actor steps");
   rng_.load(r);
+  if (const auto n = r.pod<int32_t>("actor envs"); n != num_envs())
+    r.fail("the checkpoint's actor stepped " + std::to_string(n) + " envs, this one " + std::to_string(num_envs()));
   pending_count_ = 0;
-  for (int e = 0; e < num_envs(); ++e) begin_episode(e);
+  int restarted = 0;
+  std::vector<double> saved_obs(static_cast<size_t>(obs_dim_));
+  for (int e = 0; e < num_envs(); ++e) {
+    Slot& slot = slots_[static_cast<size_t>(e)];
+    slot.reset_rng.load(r);
+    const auto length = r.pod<int64_t>("episode length");
+    const auto episode_return = r.pod<double>("episode return");
+    if (length < 0 || static_cast<size_t>(length * act_dim_) > slot.actions.size())
+      r.fail("episode length " + std::to_string(length) + " is outside the env's time limit");
+    r.bytes(slot.actions.data(), sizeof(double) * static_cast<size_t>(length * act_dim_), "episode actions");
+    r.bytes(saved_obs.data(), sizeof(double) * saved_obs.size(), "observation");
+    if (!replay_episode(e, length, episode_return, saved_obs)) {
+      ++restarted;
+      begin_episode(e);
+    }
+  }
+  return restarted;
 }
 
 }  // namespace es

@@ -50,18 +50,29 @@ class ActorLoop {
   // Env steps, summed over the envs.
   int64_t steps() const { return steps_; }
   uint64_t policy_version() const { return policy_version_; }
+  // Counters, the Rng and each env's episode in progress: a loaded actor continues bit for bit. Call between
+  // batches (transitions gathered but not sent are not saved).
   void save(BinaryWriter& w) const;
-  // Restores counters and the Rng, then starts fresh episodes (an env mid-episode is not checkpointed).
-  void load(BinaryReader& r);
+  // Returns the number of envs whose episode did not replay to the saved observation (another model file or
+  // MuJoCo build): those start a fresh episode instead, and the run goes on.
+  int load(BinaryReader& r);
 
  private:
+  // An env and its episode so far, kept as the Rng state its reset drew from and the actions since: MuJoCo's
+  // state (warm starts and derived fields included, which the next step and reward read) has no portable
+  // serialization, but replaying the same calls restores it bit for bit.
   struct Slot {
     std::unique_ptr<env::Env> env;
     double episode_return = 0.0;
     int64_t episode_length = 0;
+    Rng reset_rng{0};  // set by begin_episode
+    std::vector<double> actions;  // episode_length × act_dim used; sized for the time limit
   };
   void choose_actions();
   void begin_episode(int e);
+  // Rebuilds env e's episode from its slot's reset_rng and first `length` actions; false unless it ends exactly
+  // where the checkpoint did.
+  bool replay_episode(int e, int64_t length, double episode_return, std::span<const double> saved_obs);
   std::span<double> obs(int e) { return {obs_.data() + e * obs_dim_, static_cast<size_t>(obs_dim_)}; }
   std::span<double> next_obs(int e) { return {next_obs_.data() + e * obs_dim_, static_cast<size_t>(obs_dim_)}; }
   std::span<double> action(int e) { return {action_.data() + e * act_dim_, static_cast<size_t>(act_dim_)}; }

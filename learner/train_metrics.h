@@ -13,12 +13,26 @@
 
 namespace es {
 
+// The open window of train.csv: what the updates since the last row add up to. Checkpoints carry it, so a
+// resumed run writes the rows an uninterrupted one would have.
+struct TrainWindow {
+  int64_t updates = 0, actor_updates = 0;
+  int64_t start_env_steps = -1;  // -1 until the first update
+  double critic_loss = 0, actor_loss = 0, q_mean = 0, ensemble_std = 0, update_s = 0;  // sums
+
+  void save(BinaryWriter& w) const;
+  void load(BinaryReader& r);
+};
+
 class TrainMetrics {
  public:
-  // Appends to existing files when resuming; wall_offset_s carries the earlier runs' wall time forward.
-  TrainMetrics(const std::string& train_csv, const std::string& eval_csv, bool resume, double wall_offset_s);
+  // Appends to existing files when resuming; wall_offset_s carries the earlier runs' wall time forward, window
+  // their open train.csv window.
+  TrainMetrics(const std::string& train_csv, const std::string& eval_csv, bool resume, double wall_offset_s,
+               const TrainWindow& window = {});
 
   double wall_s() const;
+  const TrainWindow& window() const { return window_; }
   // Accumulates one update; writes a row when the window holds log_every updates.
   // update_s: the wall time of the update alone, so update cost is visible apart from env stepping.
   void add_update(const UpdateStats& stats, double update_s, int64_t env_steps, int64_t updates, int64_t log_every);
@@ -28,11 +42,8 @@ class TrainMetrics {
   CsvWriter train_, eval_;
   std::chrono::steady_clock::time_point start_;
   double wall_offset_s_;
-  // The open window.
-  int64_t n_ = 0, actor_n_ = 0;
-  double critic_loss_ = 0, actor_loss_ = 0, q_mean_ = 0, ensemble_std_ = 0, update_s_ = 0;
-  double window_start_s_ = 0;
-  int64_t window_start_steps_ = -1;
+  TrainWindow window_;
+  double window_start_s_;
 };
 
 }  // namespace es

@@ -9,7 +9,8 @@
 namespace es {
 namespace {
 
-constexpr CheckpointFormat kCheckpoint{"ESTRAIN", 1};
+// Version 2 added the actor's episodes in progress and the open train.csv window.
+constexpr CheckpointFormat kCheckpoint{"ESTRAIN", 2};
 
 }  // namespace
 
@@ -42,8 +43,10 @@ Trainer::Trainer(TrainConfig config, RunDir run, std::shared_ptr<spdlog::logger>
   actor_ = std::make_unique<ActorLoop>(env::make_env(config_.env, env_options(config_)), make_policy(*agent_, box_),
                                        config_.exploration, Rng::derive(config_.seed, 0).next_u64());
   const bool resume = !config_.resume.empty();
-  if (resume) load_checkpoint();
-  metrics_ = std::make_unique<TrainMetrics>(run_.file("train.csv"), run_.file("eval.csv"), resume, wall_offset_s_);
+  TrainWindow window;
+  if (resume) load_checkpoint(&window);
+  metrics_ =
+      std::make_unique<TrainMetrics>(run_.file("train.csv"), run_.file("eval.csv"), resume, wall_offset_s_, window);
 }
 
 Trainer::~Trainer() = default;
@@ -87,25 +90,31 @@ void Trainer::run(const std::atomic<bool>& stop) {
   else log_->info("done: {} steps, {} updates, last eval {:.1f}", actor_->steps(), agent_->updates(), last_eval_);
 }
 
-// es-train's checkpoint parts: agent | replay | actor (counters and Rng).
+// es-train's checkpoint parts: agent | replay | actor (counters, Rng, episodes in progress) | train.csv window.
+// Everything the loop carries from one step to the next, so a resumed run continues as if never stopped.
 void Trainer::save_checkpoint() {
-  write_checkpoint(run_.checkpoint("latest.ckpt"), kCheckpoint, config_, metrics_ ? metrics_->wall_s() : wall_offset_s_,
-                   [&](BinaryWriter& w) {
-                     agent_->save(w);
-                     replay_.save(w);
-                     actor_->save(w);
-                   });
+  write_checkpoint(run_.checkpoint("latest.ckpt"), kCheckpoint, config_, metrics_->wall_s(), [&](BinaryWriter& w) {
+    agent_->save(w);
+    replay_.save(w);
+    actor_->save(w);
+    metrics_->window().save(w);
+  });
   log_->debug("checkpoint written at {} steps", actor_->steps());
 }
 
-void Trainer::load_checkpoint() {
+void Trainer::load_checkpoint(TrainWindow* window) {
   const std::string path = run_.checkpoint("latest.ckpt");
+  int restarted = 0;
   wall_offset_s_ = read_checkpoint(path, kCheckpoint, config_, [&](BinaryReader& r) {
     agent_->load(r);
     replay_.load(r);
-    actor_->load(r);
+    restarted = actor_->load(r);
+    window->load(r);
   });
   log_->info("resumed from {} at {} steps, {} updates", path, actor_->steps(), agent_->updates());
+  if (restarted > 0)
+    log_->warn("the episode in progress did not replay to the saved state (another model or MuJoCo build?): it "
+               "starts afresh, so this run no longer matches an uninterrupted one bit for bit");
 }
 
 }  // namespace es

@@ -29,7 +29,7 @@ class Trainer {
   class AgentPolicySource;
   void evaluate_now();
   void save_checkpoint();
-  void load_checkpoint();
+  void load_checkpoint(TrainWindow* window);
 
   TrainConfig config_;
   RunDir run_;

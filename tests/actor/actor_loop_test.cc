@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <sstream>
 
 #include "common/policy.h"
 
@@ -189,6 +190,53 @@ TEST(ActorLoop, SeveralEnvsActAsThePolicyDoesForEachObservationAlone) {
     // Up to rounding: the 3-row output layer takes another kernel at a batch of 4 than at a batch of 1.
     for (int i = 0; i < 3; ++i) EXPECT_NEAR(t.action(i, 0), action[i], 1e-6);
   }
+}
+
+// Saved mid-episode, an actor loaded into another (other seed, fresh envs) replays each env's episode and then
+// goes on exactly as the saved one does.
+TEST(ActorLoop, LoadedActorContinuesEveryEpisodeBitForBit) {
+  ActorLoop a = make_actor(1000000, 2, 3, 2);
+  CollectingSink ignored;
+  for (int i = 0; i < 45; ++i) a.step(ignored);
+  std::stringstream state;
+  BinaryWriter w(state);
+  a.save(w);
+  ActorLoop b = make_actor(1000000, 2, 77, 2);
+  BinaryReader r(state, "actor");
+  EXPECT_EQ(b.load(r), 0) << "every episode should replay exactly";
+  EXPECT_EQ(b.steps(), a.steps());
+  CollectingSink sa, sb;
+  std::vector<double> returns_a, returns_b;
+  for (int i = 0; i < 150; ++i) {
+    for (const EpisodeEnd& e : a.step(sa)) returns_a.push_back(e.episode_return);
+    for (const EpisodeEnd& e : b.step(sb)) returns_b.push_back(e.episode_return);
+  }
+  ASSERT_EQ(sa.batches.size(), sb.batches.size());
+  for (size_t t = 0; t < sa.batches.size(); ++t) {
+    ASSERT_EQ(sa.batches[t].obs, sb.batches[t].obs) << "transition " << t;
+    ASSERT_EQ(sa.batches[t].action, sb.batches[t].action) << "transition " << t;
+    ASSERT_EQ(sa.batches[t].reward, sb.batches[t].reward) << "transition " << t;
+  }
+  ASSERT_FALSE(returns_a.empty());
+  EXPECT_EQ(returns_a, returns_b) << "the returns of the episodes that straddle the save must include their start";
+}
+
+// An episode that does not replay to the saved observation (here: envs without reset noise) starts afresh.
+TEST(ActorLoop, EpisodeThatDoesNotReplayStartsAfresh) {
+  ActorLoop a = make_actor(1000000, 2, 3, 2);
+  CollectingSink ignored;
+  for (int i = 0; i < 45; ++i) a.step(ignored);
+  std::stringstream state;
+  BinaryWriter w(state);
+  a.save(w);
+  std::vector<std::unique_ptr<env::Env>> exact;
+  for (int i = 0; i < 2; ++i) exact.push_back(env::make_env("Hopper-v2", {.reset_noise_scale = 0.0}));
+  ActorLoop b(std::move(exact), hopper_policy(), {.start_steps = 1000000}, 3, 2);
+  BinaryReader r(state, "actor");
+  EXPECT_EQ(b.load(r), 2);
+  EXPECT_EQ(b.steps(), a.steps());
+  CollectingSink sb;
+  EXPECT_NO_THROW(b.step(sb));
 }
 
 TEST(ActorLoop, RefusesABatchThatIsNoMultipleOfTheEnvs) {

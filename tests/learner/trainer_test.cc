@@ -107,6 +107,26 @@ TEST(Trainer, ResumeContinuesTheRunAndAppendsToItsFiles) {
   EXPECT_EQ(last.substr(last.find(',') + 1, 4), "2000") << "updates continue from the checkpoint: " << last;
 }
 
+// Stopped at 730 steps (mid-episode, mid train.csv window) and resumed, the run writes the same rows as one that
+// never stopped: the checkpoint holds every piece of state the loop carries.
+TEST(Trainer, ResumedRunMatchesAnUninterruptedOneBitForBit) {
+  const auto whole = fresh_dir("whole"), split = fresh_dir("split");
+  train(short_run(whole, 4));
+  TrainConfig first = short_run(split, 4);
+  first.steps = 730;
+  finalize(first);
+  train(first);
+  TrainConfig rest = short_run(split, 4);
+  rest.resume = split.string();
+  finalize(rest);
+  train(rest);
+  for (const char* f : {"eval.csv", "train.csv"}) {
+    const std::string w = without_wall_columns(whole / f);
+    EXPECT_GT(std::count(w.begin(), w.end(), '\n'), 3) << f << " has too few rows";
+    EXPECT_EQ(w, without_wall_columns(split / f)) << f << " differs after a resume";
+  }
+}
+
 TEST(Trainer, RefusesToOverwriteAnExistingRun) {
   const auto dir = fresh_dir("twice");
   train(short_run(dir, 1));
