@@ -194,13 +194,19 @@ TEST(ActorLoop, SeveralEnvsActAsThePolicyDoesForEachObservationAlone) {
 
 // Saved mid-episode, an actor loaded into another (other seed, fresh envs) replays each env's episode and then
 // goes on exactly as the saved one does.
-TEST(ActorLoop, LoadedActorContinuesEveryEpisodeBitForBit) {
+// Two Hopper envs, 45 rounds in (both mid-episode), saved into *state.
+ActorLoop saved_mid_episode(std::stringstream* state) {
   ActorLoop a = make_actor(1000000, 2, 3, 2);
   CollectingSink ignored;
   for (int i = 0; i < 45; ++i) a.step(ignored);
-  std::stringstream state;
-  BinaryWriter w(state);
+  BinaryWriter w(*state);
   a.save(w);
+  return a;
+}
+
+TEST(ActorLoop, LoadedActorContinuesEveryEpisodeBitForBit) {
+  std::stringstream state;
+  ActorLoop a = saved_mid_episode(&state);
   ActorLoop b = make_actor(1000000, 2, 77, 2);
   BinaryReader r(state, "actor");
   EXPECT_EQ(b.load(r), 0) << "every episode should replay exactly";
@@ -223,12 +229,8 @@ TEST(ActorLoop, LoadedActorContinuesEveryEpisodeBitForBit) {
 
 // An episode that does not replay to the saved observation (here: envs without reset noise) starts afresh.
 TEST(ActorLoop, EpisodeThatDoesNotReplayStartsAfresh) {
-  ActorLoop a = make_actor(1000000, 2, 3, 2);
-  CollectingSink ignored;
-  for (int i = 0; i < 45; ++i) a.step(ignored);
   std::stringstream state;
-  BinaryWriter w(state);
-  a.save(w);
+  const ActorLoop a = saved_mid_episode(&state);
   std::vector<std::unique_ptr<env::Env>> exact;
   for (int i = 0; i < 2; ++i) exact.push_back(env::make_env("Hopper-v2", {.reset_noise_scale = 0.0}));
   ActorLoop b(std::move(exact), hopper_policy(), {.start_steps = 1000000}, 3, 2);
