@@ -11,7 +11,8 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-constexpr CheckpointFormat kCheckpoint{"ESLEARN", 1};
+// Version 2 added the open train.csv window.
+constexpr CheckpointFormat kCheckpoint{"ESLEARN", 2};
 
 // The first multiple of every above steps.
 int64_t next_multiple(int64_t steps, int64_t every) { return (steps / every + 1) * every; }
@@ -41,8 +42,10 @@ DistributedLearner::DistributedLearner(TrainConfig config, FleetConfig fleet, Ru
   evaluator_ = std::make_unique<AsyncEvaluator>(std::move(eval_env), make_policy(*agent_, box), config_.eval_episodes,
                                                 config_.seed + 100);
   const bool resume = !config_.resume.empty();
-  if (resume) load_checkpoint();
-  metrics_ = std::make_unique<TrainMetrics>(run_.file("train.csv"), run_.file("eval.csv"), resume, wall_offset_s_);
+  TrainWindow window;
+  if (resume) load_checkpoint(&window);
+  metrics_ =
+      std::make_unique<TrainMetrics>(run_.file("train.csv"), run_.file("eval.csv"), resume, wall_offset_s_, window);
   fleet_metrics_ = std::make_unique<FleetMetrics>(run_.file("fleet.csv"), resume);
   next_eval_ = env_steps_ == 0 ? 0 : next_multiple(env_steps_, config_.eval_every);
   if (config_.checkpoint_every > 0) next_checkpoint_ = next_multiple(env_steps_, config_.checkpoint_every);
@@ -154,23 +157,25 @@ void DistributedLearner::run(const std::atomic<bool>& stop) {
     log_->info("done: {} fleet env steps, {} updates, last eval {:.1f}", env_steps_, agent_->updates(), last_eval_);
 }
 
-// es-learner's checkpoint parts: agent | fleet env steps | the replay's insert count they were counted to.
+// es-learner's checkpoint parts: agent | fleet env steps | the replay's insert count they were counted to |
+// the open train.csv window.
 void DistributedLearner::save_checkpoint() {
-  write_checkpoint(run_.checkpoint("latest.ckpt"), kCheckpoint, config_, metrics_ ? metrics_->wall_s() : wall_offset_s_,
-                   [&](BinaryWriter& w) {
-                     agent_->save(w);
-                     w.pod<int64_t>(env_steps_);
-                     w.pod<uint64_t>(last_inserted_);
-                   });
+  write_checkpoint(run_.checkpoint("latest.ckpt"), kCheckpoint, config_, metrics_->wall_s(), [&](BinaryWriter& w) {
+    agent_->save(w);
+    w.pod<int64_t>(env_steps_);
+    w.pod<uint64_t>(last_inserted_);
+    metrics_->window().save(w);
+  });
   log_->debug("checkpoint written at {} fleet env steps", env_steps_);
 }
 
-void DistributedLearner::load_checkpoint() {
+void DistributedLearner::load_checkpoint(TrainWindow* window) {
   const std::string path = run_.checkpoint("latest.ckpt");
   wall_offset_s_ = read_checkpoint(path, kCheckpoint, config_, [&](BinaryReader& r) {
     agent_->load(r);
     env_steps_ = r.pod<int64_t>("fleet env steps");
     last_inserted_ = r.pod<uint64_t>("replay inserted");
+    window->load(r);
   });
   log_->info("resumed from {} at {} fleet env steps, {} updates", path, env_steps_, agent_->updates());
 }

@@ -51,7 +51,7 @@ class DistributedLearner {
   void record_evals(std::vector<EvalDone> done);
   void fleet_row();
   void save_checkpoint();
-  void load_checkpoint();
+  void load_checkpoint(TrainWindow* window);
 
   TrainConfig config_;
   FleetConfig fleet_;
