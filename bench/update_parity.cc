@@ -1,7 +1,8 @@
 // update_parity: runs es-rl's Td3 or Sac on fixed random batches and writes everything a second implementation
 // needs to replay the same updates: the initial networks, each batch, the N(0, 1) draws each update consumes
 // (TD3's target smoothing noise; SAC's ε for a' ~ π(s') and for the actor's ã ~ π(s)), each update's losses and
-// the final networks. bench/update_parity.py repeats the updates in PyTorch and reports the differences.
+// the final networks. bench/update_parity.py repeats the updates in PyTorch and reports the differences. SAC runs
+// with every critic in its target (REDQ's subset draws are not written, and the peer has no subsets).
 //
 // File layout (little-endian): int32 algo (0 td3, 1 sac), obs, act, K, B, N, H1, H2, actor critics; float32
 // es_alpha, policy_noise; then float32 arrays: low[act], high[act], actor params, K critic params, then per update
