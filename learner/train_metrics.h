@@ -29,7 +29,7 @@ class TrainMetrics {
   // Appends to existing files when resuming; wall_offset_s carries the earlier runs' wall time forward, window
   // their open train.csv window.
   TrainMetrics(const std::string& train_csv, const std::string& eval_csv, bool resume, double wall_offset_s,
-               const TrainWindow& window = {});
+               const TrainWindow& window);
 
   double wall_s() const;
   const TrainWindow& window() const { return window_; }
