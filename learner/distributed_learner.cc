@@ -43,9 +43,9 @@ DistributedLearner::DistributedLearner(TrainConfig config, FleetConfig fleet, Ru
                                                 config_.seed + 100);
   const bool resume = !config_.resume.empty();
   TrainWindow window;
-  if (resume) load_checkpoint(&window);
+  const double wall_offset_s = resume ? load_checkpoint(&window) : 0.0;
   metrics_ =
-      std::make_unique<TrainMetrics>(run_.file("train.csv"), run_.file("eval.csv"), resume, wall_offset_s_, window);
+      std::make_unique<TrainMetrics>(run_.file("train.csv"), run_.file("eval.csv"), resume, wall_offset_s, window);
   fleet_metrics_ = std::make_unique<FleetMetrics>(run_.file("fleet.csv"), resume);
   next_eval_ = env_steps_ == 0 ? 0 : next_multiple(env_steps_, config_.eval_every);
   if (config_.checkpoint_every > 0) next_checkpoint_ = next_multiple(env_steps_, config_.checkpoint_every);
@@ -169,15 +169,16 @@ void DistributedLearner::save_checkpoint() {
   log_->debug("checkpoint written at {} fleet env steps", env_steps_);
 }
 
-void DistributedLearner::load_checkpoint(TrainWindow* window) {
+double DistributedLearner::load_checkpoint(TrainWindow* window) {
   const std::string path = run_.checkpoint("latest.ckpt");
-  wall_offset_s_ = read_checkpoint(path, kCheckpoint, config_, [&](BinaryReader& r) {
+  const double wall_s = read_checkpoint(path, kCheckpoint, config_, [&](BinaryReader& r) {
     agent_->load(r);
     env_steps_ = r.pod<int64_t>("fleet env steps");
     last_inserted_ = r.pod<uint64_t>("replay inserted");
     window->load(r);
   });
   log_->info("resumed from {} at {} fleet env steps, {} updates", path, env_steps_, agent_->updates());
+  return wall_s;
 }
 
 }  // namespace es

@@ -51,7 +51,8 @@ class DistributedLearner {
   void record_evals(std::vector<EvalDone> done);
   void fleet_row();
   void save_checkpoint();
-  void load_checkpoint(TrainWindow* window);
+  // Returns the wall time of the runs this one resumes.
+  double load_checkpoint(TrainWindow* window);
 
   TrainConfig config_;
   FleetConfig fleet_;
@@ -71,7 +72,6 @@ class DistributedLearner {
   uint64_t last_inserted_ = 0;  // the replay's count they were last advanced from
   int64_t next_eval_ = 0;
   int64_t next_checkpoint_ = 0;
-  double wall_offset_s_ = 0;    // wall time of the runs this one resumes
   double last_return_ = 0, last_eval_ = 0;
 };
 

@@ -44,9 +44,9 @@ Trainer::Trainer(TrainConfig config, RunDir run, std::shared_ptr<spdlog::logger>
                                        config_.exploration, Rng::derive(config_.seed, 0).next_u64());
   const bool resume = !config_.resume.empty();
   TrainWindow window;
-  if (resume) load_checkpoint(&window);
+  const double wall_offset_s = resume ? load_checkpoint(&window) : 0.0;
   metrics_ =
-      std::make_unique<TrainMetrics>(run_.file("train.csv"), run_.file("eval.csv"), resume, wall_offset_s_, window);
+      std::make_unique<TrainMetrics>(run_.file("train.csv"), run_.file("eval.csv"), resume, wall_offset_s, window);
 }
 
 Trainer::~Trainer() = default;
@@ -102,10 +102,10 @@ void Trainer::save_checkpoint() {
   log_->debug("checkpoint written at {} steps", actor_->steps());
 }
 
-void Trainer::load_checkpoint(TrainWindow* window) {
+double Trainer::load_checkpoint(TrainWindow* window) {
   const std::string path = run_.checkpoint("latest.ckpt");
   int restarted = 0;
-  wall_offset_s_ = read_checkpoint(path, kCheckpoint, config_, [&](BinaryReader& r) {
+  const double wall_s = read_checkpoint(path, kCheckpoint, config_, [&](BinaryReader& r) {
     agent_->load(r);
     replay_.load(r);
     restarted = actor_->load(r);
@@ -115,6 +115,7 @@ void Trainer::load_checkpoint(TrainWindow* window) {
   if (restarted > 0)
     log_->warn("the episode in progress did not replay to the saved state (another model or MuJoCo build?): it "
                "starts afresh, so this run no longer matches an uninterrupted one bit for bit");
+  return wall_s;
 }
 
 }  // namespace es

@@ -29,7 +29,8 @@ class Trainer {
   class AgentPolicySource;
   void evaluate_now();
   void save_checkpoint();
-  void load_checkpoint(TrainWindow* window);
+  // Returns the wall time of the runs this one resumes.
+  double load_checkpoint(TrainWindow* window);
 
   TrainConfig config_;
   RunDir run_;
@@ -42,7 +43,6 @@ class Trainer {
   std::unique_ptr<ActorLoop> actor_;
   std::unique_ptr<TrainMetrics> metrics_;
   TransitionBatch batch_;
-  double wall_offset_s_ = 0.0;  // wall time of the runs this one resumes
   double last_eval_ = 0.0;
 };
 
