@@ -6,7 +6,8 @@ Same networks (256-256 ReLU MLPs, PyTorch's default init), K critics, the ES tar
 y = r + γ(1−d)[min_k Q'_k − α·std_k Q'_k] with the per-sample sample std (K−1), Adam 3e-4, γ 0.99, τ 0.005.
 TD3: target smoothing 0.2 clipped at 0.5, policy delay 2, the actor ascends the mean of the K critics, targets
 move on actor steps. SAC: tanh-Gaussian policy (log-std clamped to [−20, 2]), entropy inside the target before
-the ES penalty, automatic temperature towards −|A|, critic targets move every update. The critics' parameters
+the ES penalty, automatic temperature towards −|A|, critic targets move every update; with a target subset and a
+policy delay it is REDQ (bench/update_parity.py checks that case; the timings run plain SAC). The critics' parameters
 are frozen (requires_grad off) while the actor's gradient is taken, so autograd computes no critic weight
 gradient for it, as the C++ learner does not (torch.autograd.grad alone still computes them: ~40% slower here).
 
@@ -147,7 +148,9 @@ class Td3:
 
 
 class Sac:
-    def __init__(self, obs, act, k, es_alpha, critics_cls):
+    """policy_delay > 1 updates the actor and α on every policy_delay-th update only (REDQ: its UTD, 20)."""
+
+    def __init__(self, obs, act, k, es_alpha, critics_cls, policy_delay=1):
         self.actor = mlp(obs, 2 * act)
         self.critics = critics_cls(obs + act, k)
         self.critics_target = copy_frozen(self.critics)
@@ -160,6 +163,8 @@ class Sac:
         self.target_entropy = -float(act)
         self.act = act
         self.es_alpha = es_alpha
+        self.policy_delay = policy_delay
+        self.updates = 0
 
     def sample(self, s, eps=None):
         """a = tanh(μ + σε) and log π(a|s) with the tanh correction (the box is [−1, 1]); ε ~ N(0, 1) unless given."""
@@ -171,12 +176,15 @@ class Sac:
                     - torch.log(1.0 - a ** 2 + TANH_EPS)).sum(1)
         return a, log_prob
 
-    def update(self, s, a, r, s2, d, eps_next=None, eps=None):
-        """One update; eps_next and eps are the draws for a' ~ π(s') and ã ~ π(s). Returns the two losses."""
+    def update(self, s, a, r, s2, d, eps_next=None, eps=None, subset=None):
+        """One update; eps_next and eps are the draws for a' ~ π(s') and ã ~ π(s), subset the critics in the
+        target (REDQ's M; None: all). Returns the two losses, the actor's NaN on updates that skip it."""
         alpha = self.log_alpha.detach().exp()
         with torch.no_grad():
             a2, log_prob2 = self.sample(s2, eps_next)
             q_next = self.critics_target(torch.cat([s2, a2], 1))
+            if subset is not None:
+                q_next = q_next[subset]
             y = r + GAMMA * (1.0 - d) * (es_value(q_next, self.es_alpha) - alpha * log_prob2)
         q = self.critics(torch.cat([s, a], 1))
         critic_loss = ((q - y) ** 2).mean(1).sum()
@@ -184,6 +192,9 @@ class Sac:
         critic_loss.backward()
         self.critic_opt.step()
         polyak(self.critics_target, self.critics)
+        self.updates += 1
+        if self.updates % self.policy_delay:
+            return critic_loss.detach(), torch.tensor(math.nan)
 
         a_pi, log_prob = self.sample(s, eps)
         with frozen(self.critic_params):

@@ -1,14 +1,15 @@
 // update_parity: runs es-rl's Td3 or Sac on fixed random batches and writes everything a second implementation
 // needs to replay the same updates: the initial networks, each batch, the N(0, 1) draws each update consumes
 // (TD3's target smoothing noise; SAC's ε for a' ~ π(s') and for the actor's ã ~ π(s)), each update's losses and
-// the final networks. bench/update_parity.py repeats the updates in PyTorch and reports the differences. SAC runs
-// with every critic in its target (REDQ's subset draws are not written, and the peer has no subsets).
+// the final networks. bench/update_parity.py repeats the updates in PyTorch and reports the differences. SAC with
+// --target-subset M and --policy-delay G is REDQ: each update's M target critics are written too.
 //
-// File layout (little-endian): int32 algo (0 td3, 1 sac), obs, act, K, B, N, H1, H2, actor critics; float32
-// es_alpha, policy_noise; then float32 arrays: low[act], high[act], actor params, K critic params, then per update
-// obs, action, reward, next_obs, terminated, and the draws (td3: act × B; sac: 2 × act × B), each column-major,
-// features × B; then per update critic_loss and actor_loss (NaN when skipped); then the final actor, K critics,
-// K target critics, and for sac log α. (TD3's actor target is checked through the later updates' targets.)
+// File layout (little-endian): int32 algo (0 td3, 1 sac), obs, act, K, B, N, H1, H2, actor critics, policy delay,
+// target subset M; float32 es_alpha, policy_noise; then float32 arrays: low[act], high[act], actor params, K critic
+// params, then per update obs, action, reward, next_obs, terminated, and the draws (td3: act × B; sac: 2 × act × B),
+// each column-major, features × B, and for sac M int32 critic indices; then per update critic_loss and actor_loss
+// (NaN when skipped); then the final actor, K critics, K target critics, and for sac log α. (TD3's actor target is
+// checked through the later updates' targets.)
 
 #include <CLI/CLI.hpp>
 
@@ -54,7 +55,8 @@ es::Matrix normals(es::Rng& rng, int rows, int cols) {
 int main(int argc, char** argv) {
   CLI::App app{"Writes es-rl TD3 or SAC updates on random batches for bench/update_parity.py"};
   std::string algo = "td3";
-  int obs_dim = 17, act_dim = 6, batch = 256, updates = 6, critics = 2, actor_critics = 0;
+  int obs_dim = 17, act_dim = 6, batch = 256, updates = 6, critics = 2, actor_critics = 0, target_subset = 0;
+  int policy_delay = -1;
   uint64_t seed = 1;
   float half_range = 1.0f, es_alpha = 0.0f, policy_noise = es::Td3Config{}.policy_noise;
   std::string out_path;
@@ -67,6 +69,10 @@ int main(int argc, char** argv) {
   app.add_option("--es-alpha", es_alpha)->capture_default_str();
   app.add_option("--actor-critics", actor_critics, "td3: 0 all K, 1 Q1")->capture_default_str();
   app.add_option("--policy-noise", policy_noise, "td3")->capture_default_str();
+  app.add_option("--policy-delay", policy_delay, "sac: critic updates per actor update, -1 SAC's 1 (REDQ: 20)")
+      ->capture_default_str();
+  app.add_option("--target-subset", target_subset, "sac: critics in the target minimum, 0 all (REDQ: 2)")
+      ->capture_default_str();
   app.add_option("--half-range", half_range, "action box [−h, h] in every dimension")->capture_default_str();
   app.add_option("--seed", seed)->capture_default_str();
   app.add_option("--out", out_path)->required();
@@ -82,6 +88,9 @@ int main(int argc, char** argv) {
     es::SacConfig config;
     config.critics = critics;
     config.es.alpha = es_alpha;
+    config.target_subset = target_subset;
+    if (policy_delay > 0) config.policy_delay = policy_delay;
+    policy_delay = config.policy_delay;
     auto s = std::make_unique<es::Sac>(obs_dim, box, config, seed);
     ensemble = &s->critics();
     hidden = config.hidden;
@@ -94,6 +103,8 @@ int main(int argc, char** argv) {
     config.es.alpha = es_alpha;
     config.actor_critics = actor_critics;
     config.policy_noise = policy_noise;
+    policy_delay = config.policy_delay;
+    target_subset = 0;
     auto t = std::make_unique<es::Td3>(obs_dim, box, config, seed);
     ensemble = &t->critics();
     hidden = config.hidden;
@@ -102,7 +113,7 @@ int main(int argc, char** argv) {
 
   std::ofstream out(out_path, std::ios::binary);
   const int32_t header[] = {sac ? 1 : 0, obs_dim, act_dim, critics, batch, updates, hidden[0], hidden[1],
-                            actor_critics};
+                            actor_critics, policy_delay, target_subset};
   out.write(reinterpret_cast<const char*>(header), sizeof(header));
   for (const float f : {es_alpha, policy_noise}) out.write(reinterpret_cast<const char*>(&f), sizeof(float));
   put(out, box.low);
@@ -113,6 +124,7 @@ int main(int argc, char** argv) {
   // Observations of unit scale, actions inside the box, rewards of a few units, one transition in ten terminal.
   es::Rng rng(seed + 1);
   std::vector<float> stats;
+  std::vector<int> pool(static_cast<size_t>(critics)), subset;
   for (int u = 0; u < updates; ++u) {
     es::TransitionBatch b;
     b.resize(obs_dim, act_dim, batch);
@@ -126,8 +138,16 @@ int main(int argc, char** argv) {
       b.truncated(0, j) = 0.0f;
     }
     for (const es::Matrix* m : {&b.obs, &b.action, &b.reward, &b.next_obs, &b.terminated}) put(out, *m);
+    // In the order Sac::update draws them: a' ~ π(s'), the target subset, ã ~ π(s).
     es::Rng draws = agent_rng(*agent);
-    for (int d = 0; d < (sac ? 2 : 1); ++d) put(out, normals(draws, act_dim, batch));
+    put(out, normals(draws, act_dim, batch));
+    if (sac) {
+      es::random_subset(target_subset, draws, &pool, &subset);
+      put(out, normals(draws, act_dim, batch));
+      const std::vector<int32_t> indices(subset.begin(), subset.end());
+      out.write(reinterpret_cast<const char*>(indices.data()),
+                static_cast<std::streamsize>(sizeof(int32_t) * indices.size()));
+    }
     const es::UpdateStats s = agent->update(b);
     stats.insert(stats.end(), {s.critic_loss, s.actor_loss});
   }

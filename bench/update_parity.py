@@ -4,9 +4,10 @@
 build/bench/update_parity writes es-rl's initial weights, N random batches with the N(0, 1) draws each update
 consumes, each update's losses and the final weights. This script loads the same initial weights into a PyTorch
 implementation, runs the same N updates with the same draws and prints, per update, both losses, and at the end
-how far apart every network's weights are, relative to how far the updates moved them. TD3 is checked against the learning-quality reference
-(bench/td3_reference.py), SAC against the speed peer's update (bench/torch_peer.py, K separate critics). Float32
-rounding differs between the two (GEMM order), so they agree to ~1e-5 of the movement, not to the bit.
+how far apart every network's weights are, relative to how far the updates moved them. TD3 is checked against
+the learning-quality reference (bench/td3_reference.py); SAC and REDQ against the speed peer's update
+(bench/torch_peer.py, K separate critics, each update's target subset as es-rl drew it). Float32 rounding differs
+between the two (GEMM order), so they agree to ~1e-5 of the movement, not to the bit.
 
     build/bench/update_parity --algo sac --critics 2 --es-alpha 0.2 --out /tmp/parity.bin && \\
         OPENBLAS_NUM_THREADS=1 /usr/bin/python3 bench/update_parity.py /tmp/parity.bin
@@ -64,14 +65,15 @@ def count(net):
     return sum(p.numel() for p in net.parameters())
 
 
-def make_td3(obs, act, k, alpha, actor_critics, policy_noise, low, high):
+def make_td3(obs, act, k, alpha, actor_critics, policy_noise, policy_delay, low, high):
+    assert policy_delay == 2, "the reference's policy delay is 2"
     assert actor_critics in (0, 1, k), "the reference's actor follows Q1 or all critics"
     assert np.allclose(low, -high) and np.allclose(high, high[0]), "the reference handles a symmetric box only"
     agent = Td3(obs, act, float(high[0]), k, alpha, actor_mean=actor_critics != 1, policy_noise=policy_noise)
     nets = [("actor", agent.actor)] + [(f"critic {i}", q) for i, q in enumerate(agent.critics)]
     targets = [(f"target critic {i}", q) for i, q in enumerate(agent.critics_t)]
 
-    def update(s, a, rew, s2, term, normals):
+    def update(s, a, rew, s2, term, normals, subset):
         return agent.update(s, a, rew[:, None], s2, 1.0 - term[:, None], normal=normals[0])
 
     def sync_targets():
@@ -80,14 +82,15 @@ def make_td3(obs, act, k, alpha, actor_critics, policy_noise, low, high):
     return nets, targets, update, sync_targets, None
 
 
-def make_sac(obs, act, k, alpha, actor_critics, policy_noise, low, high):
+def make_sac(obs, act, k, alpha, actor_critics, policy_noise, policy_delay, low, high):
     assert np.allclose(low, -1) and np.allclose(high, 1), "the peer's SAC handles the box [-1, 1] only"
-    agent = torch_peer.Sac(obs, act, k, alpha, torch_peer.LoopCritics)
+    agent = torch_peer.Sac(obs, act, k, alpha, torch_peer.LoopCritics, policy_delay)
     nets = [("actor", agent.actor)] + [(f"critic {i}", q) for i, q in enumerate(agent.critics.nets)]
     targets = [(f"target critic {i}", q) for i, q in enumerate(agent.critics_target.nets)]
 
-    def update(s, a, rew, s2, term, normals):
-        return (float(x) for x in agent.update(s, a, rew, s2, term, eps_next=normals[0], eps=normals[1]))
+    def update(s, a, rew, s2, term, normals, subset):
+        return (float(x) for x in agent.update(s, a, rew, s2, term, eps_next=normals[0], eps=normals[1],
+                                               subset=subset))
 
     def sync_targets():
         agent.critics_target.load_state_dict(agent.critics.state_dict())
@@ -96,11 +99,11 @@ def make_sac(obs, act, k, alpha, actor_critics, policy_noise, low, high):
 
 def main():
     r = Reader(sys.argv[1])
-    algo, obs, act, k, b, n, _, _, actor_critics = (int(v) for v in r.take(np.int32, 9))
+    algo, obs, act, k, b, n, _, _, actor_critics, policy_delay, m = (int(v) for v in r.take(np.int32, 11))
     alpha, policy_noise = (float(v) for v in r.take(np.float32, 2))
     low, high = r.take(np.float32, act), r.take(np.float32, act)
     nets, targets, update, sync_targets, log_alpha = (make_td3, make_sac)[algo](
-        obs, act, k, alpha, actor_critics, policy_noise, low, high)
+        obs, act, k, alpha, actor_critics, policy_noise, policy_delay, low, high)
     for _, net in nets:
         load_flat(net, r.take(np.float32, count(net)))
     sync_targets()
@@ -111,13 +114,14 @@ def main():
     for _ in range(n):
         s, a, rew, s2, term = (r.take(np.float32, rows * b).reshape(b, rows) for rows in (obs, act, 1, obs, 1))
         normals = [torch.from_numpy(r.take(np.float32, act * b).reshape(b, act).copy()) for _ in range(draws)]
+        subset = torch.from_numpy(r.take(np.int32, m).astype(np.int64)) if m else None
         batch = [torch.from_numpy(x.copy()) for x in (s, a, rew[:, 0], s2, term[:, 0])]
-        batches.append((batch, normals))
+        batches.append((batch, normals, subset))
     ours = r.take(np.float32, 2 * n).reshape(n, 2)
     print("update  critic_loss es-rl / torch      actor_loss es-rl / torch")
     loss_diff = 0.0
-    for u, (batch, normals) in enumerate(batches):
-        theirs = np.array(list(update(*batch, normals)))
+    for u, (batch, normals, subset) in enumerate(batches):
+        theirs = np.array(list(update(*batch, normals, subset)))
         print(f"{u + 1:6d}  {ours[u, 0]:12.6g} {theirs[0]:12.6g}    {ours[u, 1]:12.6g} {theirs[1]:12.6g}")
         both = ~np.isnan(theirs)
         assert (np.isnan(ours[u]) == ~both).all(), "the two skip the actor on different updates"
