@@ -85,7 +85,7 @@ void Trainer::run(const std::atomic<bool>& stop) {
                     static_cast<double>(t - first_step) / std::max(metrics_->wall_s() - start_wall, 1e-9));
   }
   progress.finish();
-  save_checkpoint();
+  if (checkpointed_at_ != actor_->steps()) save_checkpoint();
   if (stop.load()) log_->warn("interrupted at {} steps; resume with --resume {}", actor_->steps(), run_.root().string());
   else log_->info("done: {} steps, {} updates, last eval {:.1f}", actor_->steps(), agent_->updates(), last_eval_);
 }
@@ -99,7 +99,8 @@ void Trainer::save_checkpoint() {
     actor_->save(w);
     metrics_->window().save(w);
   });
-  log_->debug("checkpoint written at {} steps", actor_->steps());
+  checkpointed_at_ = actor_->steps();
+  log_->debug("checkpoint written at {} steps", checkpointed_at_);
 }
 
 double Trainer::load_checkpoint(TrainWindow* window) {
@@ -111,6 +112,7 @@ double Trainer::load_checkpoint(TrainWindow* window) {
     restarted = actor_->load(r);
     window->load(r);
   });
+  checkpointed_at_ = actor_->steps();
   log_->info("resumed from {} at {} steps, {} updates", path, actor_->steps(), agent_->updates());
   if (restarted > 0)
     log_->warn("the episode in progress did not replay to the saved state (another model or MuJoCo build?): it "

@@ -44,6 +44,7 @@ class Trainer {
   std::unique_ptr<TrainMetrics> metrics_;
   TransitionBatch batch_;
   double last_eval_ = 0.0;
+  int64_t checkpointed_at_ = -1;  // the env step the checkpoint on disk holds
 };
 
 }  // namespace es

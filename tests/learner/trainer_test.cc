@@ -107,6 +107,35 @@ TEST(Trainer, ResumeContinuesTheRunAndAppendsToItsFiles) {
   EXPECT_EQ(last.substr(last.find(',') + 1, 4), "2000") << "updates continue from the checkpoint: " << last;
 }
 
+int lines_containing(const std::filesystem::path& file, const std::string& text) {
+  std::ifstream in(file);
+  int n = 0;
+  for (std::string line; std::getline(in, line);) n += line.find(text) != std::string::npos;
+  return n;
+}
+
+// Each checkpoint costs the whole replay on disk: the end of a run writes one only if the last periodic one does
+// not already hold the final step, and a resume with nothing left to do writes none.
+TEST(Trainer, WritesEachCheckpointOnce) {
+  const auto dir = fresh_dir("checkpoints");
+  TrainConfig c = short_run(dir, 5);
+  c.checkpoint_every = 500;
+  finalize(c);
+  train(c);
+  EXPECT_EQ(lines_containing(dir / "log.txt", "checkpoint written"), 3) << "at 500, 1000 and 1500 steps";
+  TrainConfig again = c;
+  again.resume = dir.string();
+  finalize(again);
+  train(again);
+  EXPECT_EQ(lines_containing(dir / "log.txt", "checkpoint written"), 3);
+  TrainConfig odd = short_run(fresh_dir("checkpoints-odd"), 5);
+  odd.checkpoint_every = 400;
+  finalize(odd);
+  train(odd);
+  EXPECT_EQ(lines_containing(odd.run_dir + std::string("/log.txt"), "checkpoint written"), 4)
+      << "at 400, 800, 1200 and the final 1500";
+}
+
 // Stopped at 730 steps (mid-episode, mid train.csv window) and resumed, the run writes the same rows as one that
 // never stopped: the checkpoint holds every piece of state the loop carries.
 TEST(Trainer, ResumedRunMatchesAnUninterruptedOneBitForBit) {
