@@ -1,7 +1,9 @@
 #include "common/csv.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -9,21 +11,72 @@
 
 namespace es {
 
-CsvWriter::CsvWriter(const std::string& path, std::vector<std::string> columns, bool append)
-    : path_(path), columns_(columns.size()) {
+namespace {
+
+std::string header_line(const std::vector<std::string>& columns) {
   std::string header;
   for (size_t i = 0; i < columns.size(); ++i) header += (i ? "," : "") + columns[i];
-  const bool resume = append && std::filesystem::exists(path);
-  if (resume) {
-    std::ifstream in(path);
-    std::string existing;
-    std::getline(in, existing);
-    if (existing != header)
-      throw std::runtime_error(path + ": header '" + existing + "' differs from this build's '" + header + "'");
+  return header;
+}
+
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> fields;
+  size_t start = 0;
+  for (size_t comma; (comma = line.find(',', start)) != std::string::npos; start = comma + 1)
+    fields.push_back(line.substr(start, comma - start));
+  fields.push_back(line.substr(start));
+  return fields;
+}
+
+}  // namespace
+
+CsvWriter::CsvWriter(const std::string& path, std::vector<std::string> columns, std::optional<CsvResume> from)
+    : path_(path), columns_(columns.size()) {
+  const std::string header = header_line(columns);
+  std::ifstream in;
+  if (from) in.open(path, std::ios::binary);
+  if (!in.is_open()) {
+    open("w", header);
+    return;
   }
-  file_ = std::fopen(path.c_str(), resume ? "a" : "w");
-  if (!file_) throw std::runtime_error(path + ": cannot open: " + std::strerror(errno));
-  if (!resume) {
+  std::string existing;
+  std::getline(in, existing);
+  if (existing != header)
+    throw std::runtime_error(path + ": header '" + existing + "' differs from this build's '" + header + "'");
+  const auto names = split(header);
+  const auto at = static_cast<size_t>(std::find(names.begin(), names.end(), from->column) - names.begin());
+  if (at == names.size()) throw std::logic_error(path + ": no column '" + from->column + "'");
+  std::string kept = header + "\n", line;
+  while (std::getline(in, line)) {
+    const bool whole = !in.eof();  // the last line of a file cut by a crash has no newline
+    const auto fields = split(line);
+    char* end = nullptr;
+    const double value = fields.size() == columns_ ? std::strtod(fields[at].c_str(), &end) : 0.0;
+    if (whole && end != nullptr && *end == '\0' && value <= from->last_kept) {
+      kept += line + "\n";
+    } else {
+      ++dropped_rows_;
+    }
+  }
+  in.close();
+  if (dropped_rows_ > 0) {
+    // Rewritten beside and renamed over, so a crash now leaves either the old file or the new one.
+    const std::string tmp = path + ".tmp";
+    {
+      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+      out << kept;
+      out.flush();
+      if (!out) throw std::runtime_error(tmp + ": write failed (disk full?)");
+    }
+    std::filesystem::rename(tmp, path);
+  }
+  open("a", header);
+}
+
+void CsvWriter::open(const char* mode, const std::string& header) {
+  file_ = std::fopen(path_.c_str(), mode);
+  if (!file_) throw std::runtime_error(path_ + ": cannot open: " + std::strerror(errno));
+  if (mode[0] == 'w') {
     std::fprintf(file_, "%s\n", header.c_str());
     std::fflush(file_);
   }

@@ -44,9 +44,13 @@ DistributedLearner::DistributedLearner(TrainConfig config, FleetConfig fleet, Ru
   const bool resume = !config_.resume.empty();
   TrainWindow window;
   const double wall_offset_s = resume ? load_checkpoint(&window) : 0.0;
-  metrics_ =
-      std::make_unique<TrainMetrics>(run_.file("train.csv"), run_.file("eval.csv"), resume, wall_offset_s, window);
-  fleet_metrics_ = std::make_unique<FleetMetrics>(run_.file("fleet.csv"), resume);
+  const auto resumed_at = resume ? std::optional(env_steps_) : std::nullopt;
+  metrics_ = std::make_unique<TrainMetrics>(run_.file("train.csv"), run_.file("eval.csv"), resumed_at,
+                                            wall_offset_s, window);
+  fleet_metrics_ = std::make_unique<FleetMetrics>(run_.file("fleet.csv"), resumed_at);
+  if (const int64_t dropped = metrics_->dropped_rows() + fleet_metrics_->dropped_rows(); dropped > 0)
+    log_->warn("dropped {} rows of train.csv, eval.csv and fleet.csv past the checkpoint's fleet step {}: the "
+               "learner that wrote them died after it", dropped, env_steps_);
   next_eval_ = env_steps_ == 0 ? 0 : next_multiple(env_steps_, config_.eval_every);
   if (config_.checkpoint_every > 0) next_checkpoint_ = next_multiple(env_steps_, config_.checkpoint_every);
 }

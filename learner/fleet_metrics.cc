@@ -11,13 +11,13 @@ double increase(double now, double before) { return now >= before ? now - before
 
 }  // namespace
 
-FleetMetrics::FleetMetrics(const std::string& path, bool resume)
+FleetMetrics::FleetMetrics(const std::string& path, std::optional<int64_t> resumed_at)
     : csv_(path,
            {"wall_s", "env_steps", "updates", "actors_connected", "replay_size", "transitions_in_per_s",
             "samples_out_per_s", "updates_per_s", "weight_lag_mean", "weight_lag_max", "learner_wait_s",
             "actor_ack_wait_s", "insert_wait_s", "sample_wait_s", "limiter_wait_s", "lost_batches",
             "refused_messages", "episodes", "episode_return_mean"},
-           resume) {}
+           resume_at_env_step(resumed_at)) {}
 
 void FleetMetrics::add_episodes(const std::vector<wire::EpisodeStat>& episodes) {
   for (const wire::EpisodeStat& e : episodes) {

@@ -19,6 +19,7 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -38,8 +39,10 @@ struct LearnerProgress {
 
 class FleetMetrics {
  public:
-  // Appends to an existing file when resuming.
-  FleetMetrics(const std::string& path, bool resume);
+  // A fresh file, or with resumed_at (the checkpoint's fleet env step) the existing one continued from there.
+  FleetMetrics(const std::string& path, std::optional<int64_t> resumed_at);
+  // Rows a resume dropped: what a learner that died after its checkpoint had written.
+  int64_t dropped_rows() const { return csv_.dropped_rows(); }
 
   void add_episodes(const std::vector<wire::EpisodeStat>& episodes);
   // Writes the row for the interval since the previous call (the first call only sets the baseline); replay is

@@ -4,13 +4,14 @@
 
 namespace es {
 
-TrainMetrics::TrainMetrics(const std::string& train_csv, const std::string& eval_csv, bool resume,
-                           double wall_offset_s, const TrainWindow& window)
+TrainMetrics::TrainMetrics(const std::string& train_csv, const std::string& eval_csv,
+                           std::optional<int64_t> resumed_at, double wall_offset_s, const TrainWindow& window)
     : train_(train_csv,
              {"env_steps", "updates", "wall_s", "critic_loss", "actor_loss", "q_mean", "ensemble_std",
               "updates_per_s", "env_steps_per_s", "update_ms"},
-             resume),
-      eval_(eval_csv, {"env_steps", "updates", "wall_s", "return_mean", "return_std", "length_mean"}, resume),
+             resume_at_env_step(resumed_at)),
+      eval_(eval_csv, {"env_steps", "updates", "wall_s", "return_mean", "return_std", "length_mean"},
+            resume_at_env_step(resumed_at)),
       start_(std::chrono::steady_clock::now()),
       wall_offset_s_(wall_offset_s),
       window_(window),

@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "common/csv.h"
@@ -26,13 +27,16 @@ struct TrainWindow {
 
 class TrainMetrics {
  public:
-  // Appends to existing files when resuming; wall_offset_s carries the earlier runs' wall time forward, window
-  // their open train.csv window.
-  TrainMetrics(const std::string& train_csv, const std::string& eval_csv, bool resume, double wall_offset_s,
-               const TrainWindow& window);
+  // Fresh files, or with resumed_at (the checkpoint's env step) the existing ones continued from there, their
+  // rows past it dropped; wall_offset_s carries the earlier runs' wall time forward, window their open train.csv
+  // window.
+  TrainMetrics(const std::string& train_csv, const std::string& eval_csv, std::optional<int64_t> resumed_at,
+               double wall_offset_s, const TrainWindow& window);
 
   double wall_s() const;
   const TrainWindow& window() const { return window_; }
+  // Rows of train.csv and eval.csv a resume dropped: what a process that died after its checkpoint had written.
+  int64_t dropped_rows() const { return train_.dropped_rows() + eval_.dropped_rows(); }
   // Accumulates one update; writes a row when the window holds log_every updates.
   // update_s: the wall time of the update alone, so update cost is visible apart from env stepping.
   void add_update(const UpdateStats& stats, double update_s, int64_t env_steps, int64_t updates, int64_t log_every);

@@ -45,8 +45,12 @@ Trainer::Trainer(TrainConfig config, RunDir run, std::shared_ptr<spdlog::logger>
   const bool resume = !config_.resume.empty();
   TrainWindow window;
   const double wall_offset_s = resume ? load_checkpoint(&window) : 0.0;
-  metrics_ =
-      std::make_unique<TrainMetrics>(run_.file("train.csv"), run_.file("eval.csv"), resume, wall_offset_s, window);
+  const auto resumed_at = resume ? std::optional(actor_->steps()) : std::nullopt;
+  metrics_ = std::make_unique<TrainMetrics>(run_.file("train.csv"), run_.file("eval.csv"), resumed_at,
+                                            wall_offset_s, window);
+  if (metrics_->dropped_rows() > 0)
+    log_->warn("dropped {} rows of train.csv and eval.csv past the checkpoint's step {}: the run that wrote them "
+               "died after it, and this one writes those steps again", metrics_->dropped_rows(), actor_->steps());
 }
 
 Trainer::~Trainer() = default;

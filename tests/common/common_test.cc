@@ -109,19 +109,51 @@ TEST(Csv, WritesHeaderRowsAndAppendsOnlyUnderTheSameHeader) {
   const std::string path = temp_path("m.csv");
   std::filesystem::remove(path);
   {
-    CsvWriter w(path, {"a", "b"}, false);
+    CsvWriter w(path, {"a", "b"});
     w.row({1, 0.25});
     EXPECT_THROW(w.row({1}), std::logic_error);
   }
   {
-    CsvWriter w(path, {"a", "b"}, true);
+    CsvWriter w(path, {"a", "b"}, CsvResume{"a", 1});
     w.row({2, std::nan("")});
   }
   std::ifstream in(path);
   std::stringstream ss;
   ss << in.rdbuf();
   EXPECT_EQ(ss.str(), "a,b\n1,0.25\n2,nan\n");
-  EXPECT_THROW(CsvWriter(path, {"a", "c"}, true), std::runtime_error);
+  EXPECT_THROW(CsvWriter(path, {"a", "c"}, CsvResume{"a", 1}), std::runtime_error);
+}
+
+// A process that died after its checkpoint at step 20 had written rows to 40 and half of another: the resumed
+// run writes steps 21 on again, so the file continues from the checkpoint's last row.
+TEST(Csv, ResumeDropsTheRowsPastTheCheckpointAndATornLine) {
+  const std::string path = temp_path("resume.csv");
+  {
+    std::ofstream out(path, std::ios::trunc);
+    out << "env_steps,x\n10,1\n20,2\n30,3\n40,4\n50,";
+  }
+  const auto read = [&] {
+    std::ifstream in(path);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  };
+  {
+    CsvWriter w(path, {"env_steps", "x"}, resume_at_env_step(20));
+    EXPECT_EQ(w.dropped_rows(), 3) << "30, 40 and the torn row";
+    w.row({30, 5});
+  }
+  EXPECT_EQ(read(), "env_steps,x\n10,1\n20,2\n30,5\n");
+  {
+    CsvWriter w(path, {"env_steps", "x"}, resume_at_env_step(30));
+    EXPECT_EQ(w.dropped_rows(), 0);
+  }
+  EXPECT_EQ(read(), "env_steps,x\n10,1\n20,2\n30,5\n");
+  EXPECT_THROW(CsvWriter(path, {"env_steps", "x"}, CsvResume{"updates", 1}), std::logic_error);
+  std::filesystem::remove(path);
+  CsvWriter fresh(path, {"env_steps", "x"}, resume_at_env_step(20));
+  EXPECT_EQ(fresh.dropped_rows(), 0);
+  EXPECT_EQ(read(), "env_steps,x\n") << "a missing file is created";
 }
 
 TEST(Transition, ValidateNamesTheProblem) {

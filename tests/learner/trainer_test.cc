@@ -156,6 +156,32 @@ TEST(Trainer, ResumedRunMatchesAnUninterruptedOneBitForBit) {
   }
 }
 
+// A run killed at 1200 steps after its checkpoint at 1000 (here: the 1000 checkpoint put back after running on)
+// and resumed writes the same rows as one that never stopped: the rows from 1000 to 1200 stand once, not twice.
+TEST(Trainer, RunResumedAfterACrashPastItsCheckpointMatchesAnUninterruptedOne) {
+  const auto whole = fresh_dir("whole-crash"), crashed = fresh_dir("crashed");
+  train(short_run(whole, 6));
+  TrainConfig first = short_run(crashed, 6);
+  first.steps = 1000;
+  finalize(first);
+  train(first);
+  const auto checkpoint = crashed / "checkpoints" / "latest.ckpt", kept = crashed / "at-1000.ckpt";
+  std::filesystem::copy_file(checkpoint, kept);
+  TrainConfig on = short_run(crashed, 6);
+  on.resume = crashed.string();
+  on.steps = 1200;
+  finalize(on);
+  train(on);
+  std::filesystem::copy_file(kept, checkpoint, std::filesystem::copy_options::overwrite_existing);
+  TrainConfig rest = short_run(crashed, 6);
+  rest.resume = crashed.string();
+  finalize(rest);
+  train(rest);
+  for (const char* f : {"eval.csv", "train.csv"})
+    EXPECT_EQ(without_wall_columns(whole / f), without_wall_columns(crashed / f)) << f << " differs";
+  EXPECT_EQ(lines_containing(crashed / "log.txt", "dropped"), 1);
+}
+
 TEST(Trainer, RefusesToOverwriteAnExistingRun) {
   const auto dir = fresh_dir("twice");
   train(short_run(dir, 1));
