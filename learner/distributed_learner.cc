@@ -171,6 +171,7 @@ void DistributedLearner::save_checkpoint() {
     metrics_->window().save(w);
   });
   log_->debug("checkpoint written at {} fleet env steps", env_steps_);
+  log_->flush();  // the log's last checkpoint line must survive a crash, as the checkpoint does
 }
 
 double DistributedLearner::load_checkpoint(TrainWindow* window) {

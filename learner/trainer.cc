@@ -105,6 +105,7 @@ void Trainer::save_checkpoint() {
   });
   checkpointed_at_ = actor_->steps();
   log_->debug("checkpoint written at {} steps", checkpointed_at_);
+  log_->flush();  // the log's last checkpoint line must survive a crash, as the checkpoint does
 }
 
 double Trainer::load_checkpoint(TrainWindow* window) {

@@ -43,7 +43,7 @@ wire::ActorStats* add_actor(wire::ReplayStats* s, const std::string& id, uint64_
 TEST(FleetMetrics, RowsCoverTheIntervalSinceThePreviousOne) {
   const auto path = std::filesystem::temp_directory_path() / ("es_fleet_" + std::to_string(::getpid()) + ".csv");
   {
-    FleetMetrics fleet(path.string(), /*resume=*/false);
+    FleetMetrics fleet(path.string(), /*resumed_at=*/std::nullopt);
     wire::ReplayStats r;
     r.set_inserted(1000);
     r.set_sampled(5000);
