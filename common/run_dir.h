@@ -3,7 +3,8 @@
 //   config.toml   the resolved configuration (every flag, defaults included) — reusable with --config
 //   log.txt       the process log
 //   eval.csv      one row per evaluation;  train.csv  one row per logging window of updates
-//   checkpoints/  final.ckpt (and periodic ones), from which --resume continues
+//   checkpoints/  latest.ckpt, from which --resume continues
+//   lock          held (flock) by the process running the run, with its pid: one process per run at a time
 
 #include <filesystem>
 #include <memory>
@@ -15,18 +16,18 @@ namespace es {
 
 class RunDir {
  public:
-  // Creates the directory. Without resume, refuses one that already holds a run (an eval.csv), so a run is never
-  // silently overwritten; with resume, requires that it does.
+  // Creates the directory and locks it for this process (copies share the lock, held until the last is gone).
+  // Without resume, refuses one that already holds a run (an eval.csv), so a run is never silently overwritten;
+  // with resume, requires that it does. Refuses a run another process holds: two writers would mix its files.
   RunDir(const std::string& path, bool resume);
 
   const std::filesystem::path& root() const { return root_; }
   std::string file(const std::string& name) const { return (root_ / name).string(); }
-  std::string checkpoint(const std::string& name = "final.ckpt") const {
-    return (root_ / "checkpoints" / name).string();
-  }
+  std::string checkpoint(const std::string& name) const { return (root_ / "checkpoints" / name).string(); }
 
  private:
   std::filesystem::path root_;
+  std::shared_ptr<const int> lock_;  // the locked file's descriptor, closed (and so unlocked) with the last copy
 };
 
 // A logger writing to the terminal (info and up) and to <run>/log.txt (everything).

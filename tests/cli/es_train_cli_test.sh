@@ -26,6 +26,15 @@ for d in r5 r6 r7 r8 r11 r12 r13 r14 r15; do
   if [ -e "$tmp/$d" ]; then echo "FAIL: a refused run left $tmp/$d behind"; failures=$((failures + 1)); fi
 done
 
+# A run another es-train is running: the second is refused, and the first goes on untouched.
+"$program" --steps 100000000 --start-steps 100000000 --eval-episodes 1 --run-dir "$tmp/busy" >/dev/null 2>&1 &
+busy=$!
+for _ in $(seq 100); do [ -s "$tmp/busy/eval.csv" ] && break; sleep 0.1; done
+expect_error "in use by another process (pid $busy)" --resume "$tmp/busy"
+kill -0 "$busy" 2>/dev/null || fail_check "the running es-train died when a second one was refused"
+kill -INT "$busy"
+wait "$busy"
+
 if ! "$program" --help | grep -q -- "--es-alpha.*0.2"; then
   echo "FAIL: --help does not list --es-alpha with its default"
   failures=$((failures + 1))

@@ -5,9 +5,12 @@
 #include <fstream>
 #include <sstream>
 
+#include <unistd.h>
+
 #include "common/binary_io.h"
 #include "common/csv.h"
 #include "common/rng.h"
+#include "common/run_dir.h"
 #include "common/transition.h"
 
 namespace es {
@@ -154,6 +157,28 @@ TEST(Csv, ResumeDropsTheRowsPastTheCheckpointAndATornLine) {
   CsvWriter fresh(path, {"env_steps", "x"}, resume_at_env_step(20));
   EXPECT_EQ(fresh.dropped_rows(), 0);
   EXPECT_EQ(read(), "env_steps,x\n") << "a missing file is created";
+}
+
+// Two processes on one run would interleave its CSVs and overwrite each other's checkpoints. flock locks belong to
+// the open file, so a second RunDir in this process stands for the second process.
+TEST(RunDir, OneHolderAtATimeNamedByPid) {
+  const std::string path = temp_path("locked-run");
+  std::filesystem::remove_all(path);
+  {
+    RunDir first(path, false);
+    const RunDir copy = first;  // what a Trainer holds: it shares the lock
+    std::ofstream(copy.file("eval.csv")) << "env_steps\n";
+    try {
+      RunDir second(path, true);
+      ADD_FAILURE() << "a second holder was let in";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("in use by another process (pid " + std::to_string(::getpid()) + ")"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  EXPECT_NO_THROW(RunDir(path, true)) << "the lock goes with the last copy";
+  std::filesystem::remove_all(path);
 }
 
 TEST(Transition, ValidateNamesTheProblem) {
