@@ -50,7 +50,8 @@ Case parse_case(const std::string& text) {
 //   input gradients             2·B·in·out per layer above the first; the first layer's too only where the
 //                               input's gradient is needed (the action, through the critics, for the actor)
 // Per update: the acting network forward on s' (TD3's target actor; SAC's actor sampling a'), K target critics
-// forward, K critics forward + parameter + input gradients. Every policy_delay-th update, the actor step: actor
+// forward (REDQ: its subset of M; the whole ensemble's disagreement it measures is logging, not the algorithm),
+// K critics forward + parameter + input gradients. Every policy_delay-th update, the actor step: actor
 // forward on s, K critics forward + input gradients down to the action, actor parameter + input gradients.
 // The actor outputs act (TD3) or 2·act (SAC's mean and log-std). Weight shapes only: bias terms are left out.
 double gflop_per_update(const es::TrainConfig& c, int obs_dim, int act_dim) {
@@ -64,11 +65,12 @@ double gflop_per_update(const es::TrainConfig& c, int obs_dim, int act_dim) {
     return flop + 2 * b * in * out;
   };
   const double k = c.td3.critics;
+  const double targets = c.algo != "td3" && c.sac.target_subset > 0 ? c.sac.target_subset : k;
   const double critic = forward(obs_dim + act_dim, 1);
   const double critic_first = 2 * b * (obs_dim + act_dim) * c.td3.hidden.front();
   const double actor = forward(obs_dim, c.algo == "td3" ? act_dim : 2 * act_dim);
   const double actor_first = 2 * b * obs_dim * c.td3.hidden.front();
-  const double critics_step = actor + k * critic + k * (3 * critic - critic_first);
+  const double critics_step = actor + targets * critic + k * (3 * critic - critic_first);
   const double actor_step = actor + k * 2 * critic + (2 * actor - actor_first);
   return (critics_step + actor_step / c.td3.policy_delay) * 1e-9;
 }

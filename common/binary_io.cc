@@ -74,6 +74,12 @@ void write_framed_file(const std::string& path, std::string_view magic, uint32_t
 }
 
 std::string read_framed_file(const std::string& path, std::string_view magic, uint32_t version) {
+  uint32_t found = 0;
+  return read_framed_file(path, magic, version, version, &found);
+}
+
+std::string read_framed_file(const std::string& path, std::string_view magic, uint32_t oldest, uint32_t newest,
+                             uint32_t* found) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path + ": cannot open: " + std::strerror(errno));
   BinaryReader r(in, path);
@@ -82,8 +88,10 @@ std::string read_framed_file(const std::string& path, std::string_view magic, ui
   if (got_magic != padded_magic(magic))
     r.fail("not a " + std::string(magic) + " file (wrong magic bytes)");
   const auto got_version = r.pod<uint32_t>("format version");
-  if (got_version != version)
-    r.fail("format version " + std::to_string(got_version) + ", this build reads version " + std::to_string(version));
+  if (got_version < oldest || got_version > newest)
+    r.fail("format version " + std::to_string(got_version) + ", this build reads version " +
+           (oldest == newest ? std::to_string(newest) : std::to_string(oldest) + " to " + std::to_string(newest)));
+  *found = got_version;
   const auto size = r.pod<uint64_t>("payload size");
   const auto crc = r.pod<uint32_t>("checksum");
   const auto file_size = std::filesystem::file_size(path);

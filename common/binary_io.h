@@ -65,5 +65,8 @@ void write_framed_file(const std::string& path, std::string_view magic, uint32_t
 // Reads and checks a frame; returns the payload. Throws std::runtime_error naming the path and the problem
 // (missing, wrong magic, unsupported version, truncated, checksum mismatch).
 std::string read_framed_file(const std::string& path, std::string_view magic, uint32_t version);
+// The same for a reader of versions oldest … newest: *found is the file's.
+std::string read_framed_file(const std::string& path, std::string_view magic, uint32_t oldest, uint32_t newest,
+                             uint32_t* found);
 
 }  // namespace es

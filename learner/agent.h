@@ -16,7 +16,8 @@ struct UpdateStats {
   float critic_loss = 0.0f;                                     // summed over the K critics, as TD3 reports it
   float actor_loss = std::numeric_limits<float>::quiet_NaN();  // NaN on updates that skip the actor (policy delay)
   float q_mean = 0.0f;                                          // mean over critics and batch of Q(s, a)
-  float ensemble_std = 0.0f;                                    // mean over the batch of std_i Q'_i(s', a')
+  // Mean over the batch of std_i Q'_i(s', a'); NaN on updates that do not measure it (REDQ between actor updates).
+  float ensemble_std = 0.0f;
 };
 
 class Agent {

@@ -16,15 +16,16 @@ void write_checkpoint(const std::string& path, const CheckpointFormat& format, c
 }
 
 double read_checkpoint(const std::string& path, const CheckpointFormat& format, const TrainConfig& config,
-                       const std::function<void(BinaryReader&)>& read_parts) {
-  std::istringstream payload(read_framed_file(path, format.magic, format.version));
+                       const std::function<void(BinaryReader&, uint32_t version)>& read_parts) {
+  uint32_t version = 0;
+  std::istringstream payload(read_framed_file(path, format.magic, format.oldest, format.version, &version));
   BinaryReader r(payload, path);
   const std::string env = r.string("env id");
   const std::string algo = r.string("algo");
   if (env != config.env || algo != config.algo)
     r.fail("checkpoint is " + algo + " on " + env + ", this run is " + config.algo + " on " + config.env);
   const double wall_s = r.pod<double>("wall time");
-  read_parts(r);
+  read_parts(r, version);
   return wall_s;
 }
 

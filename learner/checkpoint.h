@@ -17,14 +17,15 @@ namespace es {
 
 struct CheckpointFormat {
   std::string_view magic;  // 8 bytes at most
-  uint32_t version;
+  uint32_t version;        // the one written
+  uint32_t oldest;         // the oldest still read
 };
 
 void write_checkpoint(const std::string& path, const CheckpointFormat& format, const TrainConfig& config,
                       double wall_s, const std::function<void(BinaryWriter&)>& write_parts);
-// Checks the identity against config, hands the parts to read_parts and returns the saved wall time. Throws
-// std::runtime_error naming the path and the problem.
+// Checks the identity against config, hands the parts and the file's version to read_parts and returns the saved
+// wall time. Throws std::runtime_error naming the path and the problem.
 double read_checkpoint(const std::string& path, const CheckpointFormat& format, const TrainConfig& config,
-                       const std::function<void(BinaryReader&)>& read_parts);
+                       const std::function<void(BinaryReader&, uint32_t version)>& read_parts);
 
 }  // namespace es

@@ -1,5 +1,7 @@
 #include "learner/critic_ensemble.h"
 
+#include <limits>
+#include <numeric>
 #include <stdexcept>
 #include <string>
 
@@ -25,10 +27,12 @@ CriticEnsemble::CriticEnsemble(int obs_dim, int act_dim, int critics, const std:
     : obs_dim_(obs_dim),
       pool_(pool),
       whole_(pool != nullptr && pool->size() > 1 ? critics / pool->size() * pool->size() : 0),
+      all_(static_cast<size_t>(critics)),
       grad_q_(static_cast<size_t>(critics)),
       grad_action_(static_cast<size_t>(critics)),
       q_sum_(static_cast<size_t>(critics)),
       loss_(static_cast<size_t>(critics)) {
+  std::iota(all_.begin(), all_.end(), 0);
   if (critics < 2) throw std::invalid_argument("critic ensemble: --critics must be at least 2");
   const nn::MlpSpec spec{.input_dim = obs_dim + act_dim, .hidden = hidden, .output_dim = 1};
   for (int k = 0; k < critics; ++k) {
@@ -43,12 +47,20 @@ CriticEnsemble::CriticEnsemble(int obs_dim, int act_dim, int critics, const std:
 
 template <typename Task>
 void CriticEnsemble::for_each_critic(Task&& task) {
+  for_each_critic(all_, std::forward<Task>(task));
+}
+
+template <typename Task>
+void CriticEnsemble::for_each_critic(std::span<const int> ks, Task&& task) {
   if (whole_ > 0) {
     pool_->run([&](int part, int parts) {
-      for (int k = part; k < whole_; k += parts) task(k);
+      int i = 0;  // the i-th whole critic of ks goes to thread i mod T
+      for (const int k : ks)
+        if (k < whole_ && i++ % parts == part) task(k);
     });
   }
-  for (int k = whole_; k < size(); ++k) task(k);
+  for (const int k : ks)
+    if (k >= whole_) task(k);
 }
 
 void CriticEnsemble::stage(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action) {
@@ -58,14 +70,17 @@ void CriticEnsemble::stage(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref
 }
 
 float CriticEnsemble::next_value(const Eigen::Ref<const Matrix>& next_obs, const Eigen::Ref<const Matrix>& next_action,
-                                 const EsConfig& es, std::span<const int> subset, Matrix* next_value) {
+                                 const EsConfig& es, std::span<const int> subset, bool measure_disagreement,
+                                 Matrix* next_value) {
   stage(next_obs, next_action);
   q_next_.resize(size(), next_obs.cols());
   next_value->resize(1, next_obs.cols());
-  for_each_critic([&](int k) { targets_[k].forward_view(state_action_); });
-  for (int k = 0; k < size(); ++k) q_next_.row(k) = targets_[k].output();
-  const float disagreement = penalized_next_value(q_next_, es, *next_value);
-  if (subset.empty()) return disagreement;
+  const std::span<const int> ks = subset.empty() || measure_disagreement ? std::span<const int>(all_) : subset;
+  for_each_critic(ks, [&](int k) { targets_[k].forward_view(state_action_); });
+  for (const int k : ks) q_next_.row(k) = targets_[k].output();
+  float disagreement = std::numeric_limits<float>::quiet_NaN();
+  if (subset.empty()) return penalized_next_value(q_next_, es, *next_value);
+  if (measure_disagreement) disagreement = penalized_next_value(q_next_, es, *next_value);
   q_subset_.resize(static_cast<Eigen::Index>(subset.size()), next_obs.cols());
   for (size_t i = 0; i < subset.size(); ++i) q_subset_.row(static_cast<Eigen::Index>(i)) = q_next_.row(subset[i]);
   penalized_next_value(q_subset_, es, *next_value);

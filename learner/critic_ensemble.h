@@ -29,9 +29,10 @@ class CriticEnsemble {
   const nn::Mlp& target(int k) const { return targets_[k]; }
 
   // next_value (1 x B) = min − α·std over the target critics at (s', a') — over all K, or over `subset` (REDQ's
-  // random M) when it is not empty. Returns the batch's ensemble disagreement (mean std over all K).
+  // random M) when it is not empty. Returns the batch's ensemble disagreement (mean std over all K). With a subset
+  // and measure_disagreement false, only the subset's critics run (REDQ's 2 of 10) and it returns NaN.
   float next_value(const Eigen::Ref<const Matrix>& next_obs, const Eigen::Ref<const Matrix>& next_action,
-                   const EsConfig& es, std::span<const int> subset, Matrix* next_value);
+                   const EsConfig& es, std::span<const int> subset, bool measure_disagreement, Matrix* next_value);
   // One Adam step of every critic on MSE(Q_k(s, a), target). Returns the summed loss; *q_mean = mean Q(s, a).
   float regress(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action,
                 const Eigen::Ref<const Matrix>& target, float* q_mean);
@@ -46,17 +47,20 @@ class CriticEnsemble {
 
  private:
   void stage(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action);
-  // Calls task(k) for every critic k, spread over the pool as the class comment says.
+  // Calls task(k) for every critic k of ks (default: all), spread over the pool as the class comment says.
   template <typename Task>
   void for_each_critic(Task&& task);
+  template <typename Task>
+  void for_each_critic(std::span<const int> ks, Task&& task);
 
   int obs_dim_;
   nn::ThreadPool* pool_;
   int whole_;  // critics 0 .. whole_ − 1 run whole on one thread each, T at a time
   std::vector<nn::Mlp> critics_, targets_;
   std::vector<nn::Adam> optimizers_;
+  std::vector<int> all_;  // 0 … K − 1
   Matrix state_action_;  // (obs + act) x B
-  Matrix q_next_;        // K x B (or |subset| x B)
+  Matrix q_next_;        // K x B; with a subset and no disagreement, only the subset's rows are fresh
   Matrix q_subset_;
   Matrix grad_mean_;     // 1 x B, d mean_k Q_k / d Q_k
   // Per critic, so that critics on different threads never share a buffer.

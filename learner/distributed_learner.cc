@@ -11,8 +11,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// Version 2 added the open train.csv window.
-constexpr CheckpointFormat kCheckpoint{"ESLEARN", 2};
+// Version 2 added the open train.csv window; 3 its count of updates that measured the disagreement (version 2 is
+// still read).
+constexpr CheckpointFormat kCheckpoint{"ESLEARN", 3, 2};
 
 // The first multiple of every above steps.
 int64_t next_multiple(int64_t steps, int64_t every) { return (steps / every + 1) * every; }
@@ -176,11 +177,11 @@ void DistributedLearner::save_checkpoint() {
 
 double DistributedLearner::load_checkpoint(TrainWindow* window) {
   const std::string path = run_.checkpoint("latest.ckpt");
-  const double wall_s = read_checkpoint(path, kCheckpoint, config_, [&](BinaryReader& r) {
+  const double wall_s = read_checkpoint(path, kCheckpoint, config_, [&](BinaryReader& r, uint32_t version) {
     agent_->load(r);
     env_steps_ = r.pod<int64_t>("fleet env steps");
     last_inserted_ = r.pod<uint64_t>("replay inserted");
-    window->load(r);
+    window->load(r, /*counts_disagreement=*/version >= 3);
   });
   log_->info("resumed from {} at {} fleet env steps, {} updates", path, env_steps_, agent_->updates());
   return wall_s;

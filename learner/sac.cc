@@ -50,14 +50,19 @@ UpdateStats Sac::update(const TransitionBatch& batch) {
   // Critics: a' ~ π(s'), the entropy bonus inside the bootstrap, the ES penalty on the ensemble.
   sample_tanh_gaussian(actor_.forward(batch.next_obs), box_, rng_, &draw_);
   random_subset(config_.target_subset, rng_, &subset_pool_, &subset_);
-  stats.ensemble_std = critics_.next_value(batch.next_obs, draw_.action, config_.es, subset_, &next_value_);
+  // With a subset, the whole ensemble's disagreement (8 more target critics for REDQ) is measured on the actor's
+  // updates only: once per env step at REDQ's UTD of 20.
+  const bool actor_step = (updates_ + 1) % config_.policy_delay == 0;
+  stats.ensemble_std =
+      critics_.next_value(batch.next_obs, draw_.action, config_.es, subset_, actor_step, &next_value_);
   next_value_ -= alpha * draw_.log_prob;
   target_.resize(1, b);
   bootstrap_target(batch.reward, batch.terminated, next_value_, config_.gamma, target_);
   stats.critic_loss = critics_.regress(batch.obs, batch.action, target_, &stats.q_mean);
   critics_.update_targets(config_.tau);
 
-  if (++updates_ % config_.policy_delay != 0) return stats;
+  ++updates_;
+  if (!actor_step) return stats;
   // Actor: L = mean_j [α·log π(ã_j|s_j) − mean_k Q_k(s_j, ã_j)], ã reparameterized.
   sample_tanh_gaussian(actor_.forward(batch.obs), box_, rng_, &draw_);
   const float q = critics_.mean_q_action_gradient(batch.obs, draw_.action, &grad_action_);

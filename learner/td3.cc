@@ -37,7 +37,7 @@ UpdateStats Td3::update(const TransitionBatch& batch) {
                                      -config_.noise_clip * scale, config_.noise_clip * scale);
       action_(i, j) = std::clamp(action_(i, j) + noise, box_.low[i], box_.high[i]);
     }
-  stats.ensemble_std = critics_.next_value(batch.next_obs, action_, config_.es, {}, &next_value_);
+  stats.ensemble_std = critics_.next_value(batch.next_obs, action_, config_.es, {}, true, &next_value_);
   target_.resize(1, batch.size());
   bootstrap_target(batch.reward, batch.terminated, next_value_, config_.gamma, target_);
   stats.critic_loss = critics_.regress(batch.obs, batch.action, target_, &stats.q_mean);

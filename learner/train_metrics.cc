@@ -28,7 +28,10 @@ void TrainMetrics::add_update(const UpdateStats& s, double update_s, int64_t env
   w.update_s += update_s;
   w.critic_loss += s.critic_loss;
   w.q_mean += s.q_mean;
-  w.ensemble_std += s.ensemble_std;
+  if (!std::isnan(s.ensemble_std)) {
+    w.ensemble_std += s.ensemble_std;
+    ++w.disagreement_updates;
+  }
   if (!std::isnan(s.actor_loss)) {
     w.actor_loss += s.actor_loss;
     ++w.actor_updates;
@@ -37,10 +40,10 @@ void TrainMetrics::add_update(const UpdateStats& s, double update_s, int64_t env
   const double now = wall_s();
   const double dt = std::max(now - window_start_s_, 1e-9);
   const auto n = static_cast<double>(w.updates);
+  const auto mean = [](double sum, int64_t count) { return count ? sum / static_cast<double>(count) : std::nan(""); };
   train_.row({static_cast<double>(env_steps), static_cast<double>(updates), now, w.critic_loss / n,
-              w.actor_updates ? w.actor_loss / static_cast<double>(w.actor_updates) : std::nan(""), w.q_mean / n,
-              w.ensemble_std / n, n / dt, static_cast<double>(env_steps - w.start_env_steps) / dt,
-              1e3 * w.update_s / n});
+              mean(w.actor_loss, w.actor_updates), w.q_mean / n, mean(w.ensemble_std, w.disagreement_updates), n / dt,
+              static_cast<double>(env_steps - w.start_env_steps) / dt, 1e3 * w.update_s / n});
   w = TrainWindow{.start_env_steps = env_steps};
   window_start_s_ = now;
 }
@@ -51,12 +54,13 @@ void TrainMetrics::add_eval(const EvalResult& r, int64_t env_steps, int64_t upda
 }
 
 void TrainWindow::save(BinaryWriter& w) const {
-  for (const int64_t v : {updates, actor_updates, start_env_steps}) w.pod<int64_t>(v);
+  for (const int64_t v : {updates, actor_updates, start_env_steps, disagreement_updates}) w.pod<int64_t>(v);
   for (const double v : {critic_loss, actor_loss, q_mean, ensemble_std, update_s}) w.pod<double>(v);
 }
 
-void TrainWindow::load(BinaryReader& r) {
+void TrainWindow::load(BinaryReader& r, bool counts_disagreement) {
   for (int64_t* v : {&updates, &actor_updates, &start_env_steps}) *v = r.pod<int64_t>("train.csv window");
+  disagreement_updates = counts_disagreement ? r.pod<int64_t>("train.csv window") : updates;
   for (double* v : {&critic_loss, &actor_loss, &q_mean, &ensemble_std, &update_s}) *v = r.pod<double>("train.csv window");
 }
 

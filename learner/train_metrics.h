@@ -1,7 +1,7 @@
 #pragma once
 // train.csv and eval.csv of a run: the learner reports every update and every evaluation here; a train row
-// averages a window of --log-every updates (ensemble_std is the mean over the window of each update's batch
-// disagreement, the quantity of the paper's Figure 1).
+// averages a window of --log-every updates (ensemble_std is the mean over the window's updates that measured it
+// of each one's batch disagreement, the quantity of the paper's Figure 1; NaN if none did).
 
 #include <chrono>
 #include <cstdint>
@@ -18,11 +18,13 @@ namespace es {
 // resumed run writes the rows an uninterrupted one would have.
 struct TrainWindow {
   int64_t updates = 0, actor_updates = 0;
-  int64_t start_env_steps = -1;  // -1 until the first update
+  int64_t disagreement_updates = 0;  // updates that measured ensemble_std (REDQ: its actor updates; others: all)
+  int64_t start_env_steps = -1;      // -1 until the first update
   double critic_loss = 0, actor_loss = 0, q_mean = 0, ensemble_std = 0, update_s = 0;  // sums
 
   void save(BinaryWriter& w) const;
-  void load(BinaryReader& r);
+  // counts_disagreement false: a window saved before disagreement_updates existed, when every update measured it.
+  void load(BinaryReader& r, bool counts_disagreement);
 };
 
 class TrainMetrics {

@@ -9,8 +9,9 @@
 namespace es {
 namespace {
 
-// Version 2 added the actor's episodes in progress and the open train.csv window.
-constexpr CheckpointFormat kCheckpoint{"ESTRAIN", 2};
+// Version 2 added the actor's episodes in progress and the open train.csv window; 3 the window's count of updates
+// that measured the disagreement (version 2 is still read: every update measured it then).
+constexpr CheckpointFormat kCheckpoint{"ESTRAIN", 3, 2};
 
 }  // namespace
 
@@ -111,11 +112,11 @@ void Trainer::save_checkpoint() {
 double Trainer::load_checkpoint(TrainWindow* window) {
   const std::string path = run_.checkpoint("latest.ckpt");
   int restarted = 0;
-  const double wall_s = read_checkpoint(path, kCheckpoint, config_, [&](BinaryReader& r) {
+  const double wall_s = read_checkpoint(path, kCheckpoint, config_, [&](BinaryReader& r, uint32_t version) {
     agent_->load(r);
     replay_.load(r);
     restarted = actor_->load(r);
-    window->load(r);
+    window->load(r, /*counts_disagreement=*/version >= 3);
   });
   checkpointed_at_ = actor_->steps();
   log_->info("resumed from {} at {} steps, {} updates", path, actor_->steps(), agent_->updates());

@@ -96,6 +96,11 @@ TEST(FramedFile, RoundTripsAndRefusesCorruptTruncatedOrForeignFiles) {
   };
   expect_refused("wrong magic", "OTHER", 3u);
   expect_refused("format version 3", "ESTEST", 4u);
+  uint32_t found = 0;
+  EXPECT_EQ(read_framed_file(path, "ESTEST", 2, 4, &found), payload) << "a reader of versions 2 to 4";
+  EXPECT_EQ(found, 3u);
+  uint32_t unused = 0;
+  expect_refused("format version 3, this build reads version 4 to 5", "ESTEST", 4u, 5u, &unused);
   {
     std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
     f.seekp(-3, std::ios::end);

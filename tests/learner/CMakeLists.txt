@@ -1,4 +1,5 @@
-es_add_test(learner_test SOURCES critic_ensemble_test.cc es_target_test.cc sac_test.cc td3_test.cc threads_test.cc trainer_test.cc LIBS es_learner)
+es_add_test(learner_test SOURCES critic_ensemble_test.cc es_target_test.cc sac_test.cc td3_test.cc threads_test.cc train_metrics_test.cc trainer_test.cc
+             LIBS es_learner)
 if(ES_BUILD_BENCH)
   add_test(NAME learner.updates_match_pytorch
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/update_parity_test.sh $<TARGET_FILE:update_parity>

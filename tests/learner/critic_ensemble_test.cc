@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 
+#include "common/nn/thread_pool.h"
 #include "common/rng.h"
 
 namespace es {
@@ -24,12 +26,40 @@ TEST(CriticEnsemble, SubsetTargetIsTheMinimumOverTheChosenTargetCriticsByHand) {
   }
   const std::vector<int> subset = {3, 1};
   Matrix v;
-  const float disagreement = critics.next_value(next_obs, next_action, {.alpha = 0.0f}, subset, &v);
+  const float disagreement = critics.next_value(next_obs, next_action, {.alpha = 0.0f}, subset, true, &v);
   for (int j = 0; j < 3; ++j) EXPECT_FLOAT_EQ(v(j), std::min(q(3, j), q(1, j))) << "sample " << j;
   // The reported disagreement is over all four critics, not the subset.
   Matrix all;
-  EXPECT_FLOAT_EQ(critics.next_value(next_obs, next_action, {.alpha = 0.0f}, {}, &all), disagreement);
+  EXPECT_FLOAT_EQ(critics.next_value(next_obs, next_action, {.alpha = 0.0f}, {}, true, &all), disagreement);
   for (int j = 0; j < 3; ++j) EXPECT_FLOAT_EQ(all(j), q.col(j).minCoeff());
+  // Without the disagreement only the subset runs: the same target, to the bit, and no disagreement.
+  Matrix lean;
+  EXPECT_TRUE(std::isnan(critics.next_value(next_obs, next_action, {.alpha = 0.0f}, subset, false, &lean)));
+  EXPECT_EQ(lean, v);
+}
+
+// The subset's critics run whole on the pool's threads, or share their layers, as the full ensemble's do: the
+// target is the same at any thread count.
+TEST(CriticEnsemble, SubsetTargetIsTheSameOnAnyThreadCount) {
+  Rng data(3);
+  Matrix next_obs(5, 64), next_action(2, 64);
+  for (Eigen::Index i = 0; i < next_obs.size(); ++i) next_obs.data()[i] = static_cast<float>(data.normal());
+  for (Eigen::Index i = 0; i < next_action.size(); ++i) next_action.data()[i] = static_cast<float>(data.normal());
+  Matrix one_thread;
+  for (const int threads : {1, 2, 3}) {
+    nn::ThreadPool pool(threads);
+    Rng init(7);
+    CriticEnsemble critics(5, 2, 5, {16, 16}, 1e-3f, init, &pool);
+    for (const std::vector<int>& subset : {std::vector<int>{4, 0}, std::vector<int>{1, 3}, std::vector<int>{2, 4}}) {
+      Matrix lean, full;
+      critics.next_value(next_obs, next_action, {.alpha = 0.3f}, subset, false, &lean);
+      critics.next_value(next_obs, next_action, {.alpha = 0.3f}, subset, true, &full);
+      EXPECT_EQ(lean, full) << threads << " threads, subset " << subset[0] << "," << subset[1];
+      if (subset[0] != 4) continue;
+      if (threads == 1) one_thread = lean;
+      EXPECT_EQ(lean, one_thread) << threads << " threads";
+    }
+  }
 }
 
 // mean over the first n critics of Q_k(s, a), summed over the batch, in double for the differences.
