@@ -50,15 +50,20 @@ TEST_F(TrainMetricsTest, MeansCountOnlyTheUpdatesThatReportAValue) {
   EXPECT_EQ(row[6], "nan") << "no update of the window measured it";
 }
 
+TrainWindow read_window(std::stringstream& bytes, bool counts_disagreement) {
+  TrainWindow w;
+  BinaryReader r(bytes, "window");
+  w.load(r, counts_disagreement);
+  return w;
+}
+
 TEST_F(TrainMetricsTest, WindowRoundTripsAndReadsTheFormatBeforeTheDisagreementCount) {
   const TrainWindow w{.updates = 7, .actor_updates = 3, .disagreement_updates = 3, .start_env_steps = 40,
                       .critic_loss = 1.5, .actor_loss = -2, .q_mean = 9, .ensemble_std = 0.75, .update_s = 0.01};
   std::stringstream saved;
   BinaryWriter out(saved);
   w.save(out);
-  TrainWindow back;
-  BinaryReader in(saved, "window");
-  back.load(in, /*counts_disagreement=*/true);
+  const TrainWindow back = read_window(saved, /*counts_disagreement=*/true);
   EXPECT_EQ(back.updates, 7);
   EXPECT_EQ(back.disagreement_updates, 3);
   EXPECT_EQ(back.start_env_steps, 40);
@@ -70,9 +75,7 @@ TEST_F(TrainMetricsTest, WindowRoundTripsAndReadsTheFormatBeforeTheDisagreementC
   BinaryWriter o(old);
   for (const int64_t v : {7, 3, 40}) o.pod<int64_t>(v);
   for (const double v : {1.5, -2.0, 9.0, 0.75, 0.01}) o.pod<double>(v);
-  TrainWindow from_old;
-  BinaryReader oi(old, "old window");
-  from_old.load(oi, /*counts_disagreement=*/false);
+  const TrainWindow from_old = read_window(old, /*counts_disagreement=*/false);
   EXPECT_EQ(from_old.disagreement_updates, 7);
   EXPECT_EQ(from_old.start_env_steps, 40);
   EXPECT_EQ(from_old.update_s, 0.01);

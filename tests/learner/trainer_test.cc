@@ -42,6 +42,15 @@ void train(const TrainConfig& c) {
   trainer.run(stop);
 }
 
+// The short run in dir trained to `steps` (0: short_run's own), afresh or resuming the run there.
+void train_to(const std::filesystem::path& dir, uint64_t seed, int64_t steps, bool resume) {
+  TrainConfig c = short_run(dir, seed);
+  if (steps > 0) c.steps = steps;
+  if (resume) c.resume = dir.string();
+  finalize(c);
+  train(c);
+}
+
 // The CSV with its wall-clock columns blanked, since only they may differ between two runs of one seed.
 std::string without_wall_columns(const std::filesystem::path& csv) {
   std::ifstream in(csv);
@@ -90,11 +99,7 @@ TEST(Trainer, OneAndTwoLearnerThreadsGiveIdenticalMetrics) {
 TEST(Trainer, ResumeContinuesTheRunAndAppendsToItsFiles) {
   const auto dir = fresh_dir("resume");
   train(short_run(dir, 3));
-  TrainConfig more = short_run(dir, 3);
-  more.resume = dir.string();
-  more.steps = 2500;
-  finalize(more);
-  train(more);
+  train_to(dir, 3, 2500, /*resume=*/true);
   std::ifstream in(dir / "eval.csv");
   std::string line, last;
   int rows = 0;
@@ -141,14 +146,8 @@ TEST(Trainer, WritesEachCheckpointOnce) {
 TEST(Trainer, ResumedRunMatchesAnUninterruptedOneBitForBit) {
   const auto whole = fresh_dir("whole"), split = fresh_dir("split");
   train(short_run(whole, 4));
-  TrainConfig first = short_run(split, 4);
-  first.steps = 730;
-  finalize(first);
-  train(first);
-  TrainConfig rest = short_run(split, 4);
-  rest.resume = split.string();
-  finalize(rest);
-  train(rest);
+  train_to(split, 4, 730, /*resume=*/false);
+  train_to(split, 4, 0, /*resume=*/true);
   for (const char* f : {"eval.csv", "train.csv"}) {
     const std::string w = without_wall_columns(whole / f);
     EXPECT_GT(std::count(w.begin(), w.end(), '\n'), 3) << f << " has too few rows";
@@ -161,22 +160,12 @@ TEST(Trainer, ResumedRunMatchesAnUninterruptedOneBitForBit) {
 TEST(Trainer, RunResumedAfterACrashPastItsCheckpointMatchesAnUninterruptedOne) {
   const auto whole = fresh_dir("whole-crash"), crashed = fresh_dir("crashed");
   train(short_run(whole, 6));
-  TrainConfig first = short_run(crashed, 6);
-  first.steps = 1000;
-  finalize(first);
-  train(first);
+  train_to(crashed, 6, 1000, /*resume=*/false);
   const auto checkpoint = crashed / "checkpoints" / "latest.ckpt", kept = crashed / "at-1000.ckpt";
   std::filesystem::copy_file(checkpoint, kept);
-  TrainConfig on = short_run(crashed, 6);
-  on.resume = crashed.string();
-  on.steps = 1200;
-  finalize(on);
-  train(on);
+  train_to(crashed, 6, 1200, /*resume=*/true);
   std::filesystem::copy_file(kept, checkpoint, std::filesystem::copy_options::overwrite_existing);
-  TrainConfig rest = short_run(crashed, 6);
-  rest.resume = crashed.string();
-  finalize(rest);
-  train(rest);
+  train_to(crashed, 6, 0, /*resume=*/true);
   for (const char* f : {"eval.csv", "train.csv"})
     EXPECT_EQ(without_wall_columns(whole / f), without_wall_columns(crashed / f)) << f << " differs";
   EXPECT_EQ(lines_containing(crashed / "log.txt", "dropped"), 1);
