@@ -15,6 +15,7 @@
 #include "actor/patient_wait.h"
 #include "actor/replay_sink.h"
 #include "actor/weight_subscriber.h"
+#include "common/error_line.h"
 #include "learner/command_line.h"
 
 namespace {

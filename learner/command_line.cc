@@ -2,10 +2,11 @@
 
 #include <algorithm>
 #include <csignal>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <vector>
+
+#include "common/error_line.h"
 
 namespace es {
 namespace {
@@ -30,12 +31,6 @@ CLI::Validator bound(bool allow_zero) {
 
 CLI::Validator positive() { return bound(false); }
 CLI::Validator non_negative() { return bound(true); }
-
-void print_error(const std::string& program, const std::string& what) {
-  std::string line(what);
-  std::replace(line.begin(), line.end(), '\n', ' ');
-  std::fprintf(stderr, "%s: error: %s\n", program.c_str(), line.c_str());
-}
 
 std::optional<int> parse_command_line(CLI::App& app, TrainConfig& config, int argc, char** argv,
                                       const std::string& program) {

@@ -27,8 +27,6 @@ std::optional<int> parse_command_line(CLI::App& app, TrainConfig& config, int ar
 CLI::Validator positive();
 CLI::Validator non_negative();
 
-// Prints what as the one line "<program>: error: <what>" (MuJoCo's parser messages span several).
-void print_error(const std::string& program, const std::string& what);
 
 // Writes the resolved configuration (every configurable flag, defaults included) to <run>/config.toml.
 void write_config(const RunDir& run, const CLI::App& app);

@@ -1,6 +1,7 @@
 // es-learner: the learner of a distributed run. The same agent as es-train, sampling from es-replay and
 // publishing its acting weights to the es-actors; es-launch starts it together with the replay and the actors.
 
+#include "common/error_line.h"
 #include "learner/command_line.h"
 #include "learner/distributed_learner.h"
 

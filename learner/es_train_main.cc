@@ -1,5 +1,6 @@
 // es-train: the single-process mode. One actor, the replay and the learner in one deterministic process.
 
+#include "common/error_line.h"
 #include "learner/command_line.h"
 #include "learner/trainer.h"
 

@@ -8,6 +8,7 @@
 #include <spdlog/sinks/basic_file_sink.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 
+#include "common/error_line.h"
 #include "learner/command_line.h"
 #include "replay/replay_server.h"
 

@@ -19,16 +19,10 @@
 #include <vector>
 
 #include "common/env/env.h"
+#include "common/error_line.h"
 #include "common/rng.h"
 
 namespace {
-
-// Errors are reported on one line (MuJoCo's parser messages span several).
-void print_error(const std::string& what) {
-  std::string line(what);
-  std::replace(line.begin(), line.end(), '\n', ' ');
-  std::fprintf(stderr, "es-env: error: %s\n", line.c_str());
-}
 
 // One line's values; commas count as whitespace, so "0.1, -0.2 0.3" is three values.
 std::vector<double> parse_action(std::string line, const std::string& where, int act_dim) {
@@ -217,7 +211,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const std::exception& e) {
-    print_error(e.what());
+    es::print_error("es-env", e.what());
     return 2;
   }
 
@@ -240,7 +234,7 @@ int main(int argc, char** argv) {
     return 0;
   } catch (const std::exception& e) {
     std::fflush(stdout);
-    print_error(e.what());
+    es::print_error("es-env", e.what());
     return 1;
   }
 }

@@ -6,6 +6,7 @@ source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 expect_error "--no-such-flag" --no-such-flag 3 --run-dir "$tmp/r1"
 expect_error "steps" --steps abc --run-dir "$tmp/r2"
+expect_error "--steps is given 2 times; give it once" --steps 5 --steps 6 --run-dir "$tmp/r2b"
 expect_error "critics" --critics 1 --run-dir "$tmp/r3"
 expect_error "es-std" --es-std weird --run-dir "$tmp/r4"
 expect_error "unknown env 'Foo-v9'" --env Foo-v9 --run-dir "$tmp/r5"
