@@ -12,10 +12,10 @@ algorithm, the baseline of its rows) and REDQ (no ES penalty). Its run directory
     bench/paper_grid.py table --metric final   # per env: TD3's rows against TD3, SAC's and REDQ's against SAC
 
 Every command takes the same grid options (--envs, --algos, --alphas, --seeds, --steps, --out, ...). `list` spreads
-the grid over machines that share OUT (`bench/paper_grid.py list | xargs -P 8 -I{} sh -c {}`, or a cluster job a
-line): each line starts its cell, or resumes it from its checkpoint. A cell whose run directory another process
-holds (its lock) is running and left alone. A cell that died before its first checkpoint has nothing to resume; it
-is moved aside to seedS.failed-N and started again. Standard library only.
+the grid over machines that share OUT (`bench/paper_grid.py list | xargs -d '\\n' -P 8 -I{} sh -c {}`, or a
+cluster job a line): each line starts its cell, or resumes it from its checkpoint. A cell whose run directory
+another process holds (its lock) is running and left alone. A cell that died before its first checkpoint has
+nothing to resume; it is moved aside to seedS.failed-N and started again. Standard library only.
 """
 import argparse
 import fcntl
