@@ -124,13 +124,15 @@ def cells(args):
 
 
 def status(args):
-    counts = {}
-    for c in cells(args):
+    counts, done_steps, grid = {}, 0, cells(args)
+    for c in grid:
         s = c.state()
         counts[s] = counts.get(s, 0) + 1
         last = c.last_eval_step()
+        done_steps += 0 if last is None else min(last, args.steps)
         print(f"{s:8s} {c.dir}" + ("" if last is None else f"  (last evaluation at {last})"))
-    print(", ".join(f"{n} {s}" for s, n in sorted(counts.items())) + f" of {sum(counts.values())} cells")
+    print(", ".join(f"{n} {s}" for s, n in sorted(counts.items())) + f" of {len(grid)} cells; "
+          f"{100 * done_steps / (len(grid) * args.steps):.1f} % of their env steps evaluated")
 
 
 def list_commands(args):

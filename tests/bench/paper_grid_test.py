@@ -43,7 +43,7 @@ class PaperGrid(unittest.TestCase):
         return os.path.join(self.out, "Hopper-v2", f"td3-es{alpha}", f"seed{seed}")
 
     def test_grid(self):
-        self.assertIn("4 todo of 4 cells", self.grid("status").stdout)
+        self.assertIn("4 todo of 4 cells; 0.0 % of their env steps evaluated", self.grid("status").stdout)
         self.assertEqual(len(self.grid("list").stdout.splitlines()), 4)
 
         out = self.grid("run", "--jobs", "2").stdout
@@ -53,7 +53,7 @@ class PaperGrid(unittest.TestCase):
         self.assertEqual(last_eval_step(self.cell("0.2", 1)), 1000)
 
         # Further: each cell resumes from its checkpoint rather than starting again.
-        self.assertIn("4 started of 4 cells", self.grid("status", steps=2000).stdout)
+        self.assertIn("4 started of 4 cells; 50.0 %", self.grid("status", steps=2000).stdout)
         self.assertIn("--resume", self.grid("list", steps=2000).stdout)
         self.grid("run", steps=2000)
         for alpha in ("0", "0.2"):
