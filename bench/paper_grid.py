@@ -247,6 +247,7 @@ def main():
     p.add_argument("--at", type=int, help="the step to read every cell at (default --steps)")
     p.add_argument("--figure", metavar="DIR", help="write Figure 1 per env and family into DIR")
     args = ap.parse_args()
+    args.out, args.es_train = os.path.abspath(args.out), os.path.abspath(args.es_train)  # list's lines run anywhere
     args.envs = parse_list(args.envs, str, "envs")
     args.algos = parse_list(args.algos, str, "algos")
     args.alphas = parse_list(args.alphas, float, "alphas")
