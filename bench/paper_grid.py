@@ -69,11 +69,11 @@ class Cell:
             return "started"
         return "todo" if last is None else "failed"
 
-    def command(self):
-        """es-train's argv for this cell in its current state (a failed one is started afresh)."""
+    def command(self, state):
+        """es-train's argv for this cell in `state` (its state(); a failed one is started afresh)."""
         a = self.args
         common = ["--steps", str(a.steps), "--threads", str(a.threads)]
-        if self.state() == "started":  # the rest of the configuration is the run's config.toml
+        if state == "started":  # the rest of the configuration is the run's config.toml
             return [a.es_train, "--resume", self.dir] + common
         cmd = [a.es_train, "--env", self.env, "--algo", self.algo, "--seed", str(self.seed),
                "--eval-every", str(a.eval_every), "--run-dir", self.dir] + common
@@ -88,10 +88,10 @@ class Cell:
         os.rename(self.dir, f"{self.dir}.failed-{n}")
         return f"{self.dir}.failed-{n}"
 
-    def shell_line(self):
+    def shell_line(self, state):
         out = shlex.quote(self.dir + ".out")
-        run = f"mkdir -p {shlex.quote(os.path.dirname(self.dir))} && {shlex.join(self.command())} >>{out} 2>&1"
-        if self.state() != "failed":
+        run = f"mkdir -p {shlex.quote(os.path.dirname(self.dir))} && {shlex.join(self.command(state))} >>{out} 2>&1"
+        if state != "failed":
             return run
         # The same aside-naming as set_failed_aside, in the shell, so a line can run on any machine.
         d = shlex.quote(self.dir)
@@ -137,8 +137,9 @@ def status(args):
 
 def list_commands(args):
     for c in cells(args):
-        if c.state() not in ("done", "running"):
-            print(c.shell_line())
+        state = c.state()
+        if state not in ("done", "running"):
+            print(c.shell_line(state))
 
 
 def run(args):
@@ -156,12 +157,13 @@ def run(args):
     while (pending and not stopping) or running:
         while pending and not stopping and len(running) < args.jobs:
             c = pending.pop(0)
-            if c.state() == "failed":
+            state = c.state()  # again: time has passed since the list was made
+            if state == "failed":
                 print(f"{c.dir}: no checkpoint to resume, moved aside to {c.set_failed_aside()}", flush=True)
             os.makedirs(os.path.dirname(c.dir), exist_ok=True)
             with open(c.dir + ".out", "ab") as log:
                 # A session of its own: a Ctrl-C reaches es-train once, through stop(), not twice.
-                p = subprocess.Popen(c.command(), stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+                p = subprocess.Popen(c.command(state), stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
             running.append((c, p, time.monotonic()))
             print(f"started  {c.dir}", flush=True)
         time.sleep(0.2)
@@ -186,8 +188,10 @@ def run(args):
 def families(args, env):
     """[(family, [(group name, its cells)])]: TD3 at each α; SAC at each α, then REDQ. A family's first group is its
     baseline (α = 0, the plain algorithm, when --alphas holds 0)."""
+    here = [c for c in cells(args) if c.env == env]
+
     def group(name, algo, alpha):
-        return name, [c for c in cells(args) if c.env == env and c.algo == algo and c.alpha == alpha]
+        return name, [c for c in here if c.algo == algo and c.alpha == alpha]
 
     out = []
     for family in ("td3", "sac"):

@@ -46,30 +46,22 @@ CsvWriter::CsvWriter(const std::string& path, std::vector<std::string> columns, 
   const auto names = split(header);
   const auto at = static_cast<size_t>(std::find(names.begin(), names.end(), from->column) - names.begin());
   if (at == names.size()) throw std::logic_error(path + ": no column '" + from->column + "'");
-  std::string kept = header + "\n", line;
-  while (std::getline(in, line)) {
+  // The column never decreases down the file, so what a dead run wrote past the checkpoint is the file's tail:
+  // it is cut after the last row at or before the checkpoint (a torn last line lies past it too).
+  std::streamoff cut = in.tellg();
+  for (std::string line; std::getline(in, line);) {
     const bool whole = !in.eof();  // the last line of a file cut by a crash has no newline
     const auto fields = split(line);
     char* end = nullptr;
     const double value = fields.size() == columns_ ? std::strtod(fields[at].c_str(), &end) : 0.0;
-    if (whole && end != nullptr && *end == '\0' && value <= from->last_kept) {
-      kept += line + "\n";
+    if (dropped_rows_ == 0 && whole && end != nullptr && *end == '\0' && value <= from->last_kept) {
+      cut = in.tellg();
     } else {
       ++dropped_rows_;
     }
   }
   in.close();
-  if (dropped_rows_ > 0) {
-    // Rewritten beside and renamed over, so a crash now leaves either the old file or the new one.
-    const std::string tmp = path + ".tmp";
-    {
-      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-      out << kept;
-      out.flush();
-      if (!out) throw std::runtime_error(tmp + ": write failed (disk full?)");
-    }
-    std::filesystem::rename(tmp, path);
-  }
+  if (dropped_rows_ > 0) std::filesystem::resize_file(path, static_cast<std::uintmax_t>(cut));
   open("a", header);
 }
 
