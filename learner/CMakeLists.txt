@@ -3,6 +3,7 @@ add_library(es_learner STATIC
   behavior_cloning.cc
   checkpoint.cc
   command_line.cc
+  conservative_penalty.cc
   critic_ensemble.cc
   es_target.cc
   evaluator.cc

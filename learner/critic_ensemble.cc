@@ -88,15 +88,42 @@ float CriticEnsemble::next_value(const Eigen::Ref<const Matrix>& next_obs, const
   return disagreement;
 }
 
+void CriticEnsemble::stage_with_proposals(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action,
+                                          const CqlProposals& proposals) {
+  const Eigen::Index b = obs.cols(), blocks = 1 + proposals.action.cols() / b;
+  wide_input_.resize(obs_dim_ + action.rows(), blocks * b);  // no-op at a fixed batch size
+  for (Eigen::Index n = 0; n < blocks; ++n) wide_input_.block(0, n * b, obs_dim_, b) = obs;
+  wide_input_.bottomLeftCorner(action.rows(), b) = action;
+  wide_input_.bottomRightCorner(action.rows(), proposals.action.cols()) = proposals.action;
+}
+
 float CriticEnsemble::regress(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action,
-                              const Eigen::Ref<const Matrix>& target, float* q_mean) {
-  stage(obs, action);
+                              const Eigen::Ref<const Matrix>& target, float* q_mean, const CqlProposals* proposals,
+                              float cql_weight) {
+  const bool conservative = proposals != nullptr;
+  const Eigen::Index b = obs.cols();
+  if (conservative) {
+    if (proposals->action.cols() % b != 0 || proposals->log_density.cols() != proposals->action.cols())
+      throw std::invalid_argument("critic ensemble: the proposals are not whole blocks of the batch");
+    if (wide_.empty()) wide_ = critics_;
+    stage_with_proposals(obs, action, *proposals);
+  } else {
+    stage(obs, action);
+  }
   for_each_critic([&](int k) {
-    const Matrix& q = critics_[k].forward_view(state_action_);
-    q_sum_[k] = q.sum();
-    grad_q_[k].resize(1, obs.cols());
-    loss_[k] = nn::mse_loss(q, target, grad_q_[k]);
-    critics_[k].backward_params(grad_q_[k]);
+    nn::Mlp& net = conservative ? wide_[k] : critics_[k];
+    if (conservative) net.params() = critics_[k].params();
+    const Matrix& q = net.forward_view(conservative ? wide_input_ : state_action_);
+    q_sum_[k] = q.leftCols(b).sum();
+    grad_q_[k].resize(1, q.cols());
+    loss_[k] = nn::mse_loss(q.leftCols(b), target, grad_q_[k].leftCols(b));
+    if (conservative) {
+      grad_q_[k].rightCols(q.cols() - b).setZero();
+      loss_[k] += add_conservative_penalty(q, proposals->log_density, cql_weight, &grad_q_[k]);
+    }
+    net.backward_params(grad_q_[k]);
+    // critic(k).grads() holds the step's dL/dθ either way.
+    if (conservative) critics_[k].grads() = net.grads();
     optimizers_[k].step(critics_[k].params(), critics_[k].grads());
   });
   float loss = 0.0f;
@@ -105,7 +132,7 @@ float CriticEnsemble::regress(const Eigen::Ref<const Matrix>& obs, const Eigen::
     q_sum += q_sum_[k];
     loss += loss_[k];
   }
-  *q_mean = static_cast<float>(q_sum / static_cast<double>(size() * obs.cols()));
+  *q_mean = static_cast<float>(q_sum / static_cast<double>(size() * b));
   return loss;
 }
 

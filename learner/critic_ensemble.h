@@ -14,6 +14,7 @@
 #include "common/nn/adam.h"
 #include "common/nn/mlp.h"
 #include "common/rng.h"
+#include "learner/conservative_penalty.h"
 #include "learner/es_target.h"
 
 namespace es {
@@ -33,9 +34,12 @@ class CriticEnsemble {
   // and measure_disagreement false, only the subset's critics run (REDQ's 2 of 10) and it returns NaN.
   float next_value(const Eigen::Ref<const Matrix>& next_obs, const Eigen::Ref<const Matrix>& next_action,
                    const EsConfig& es, std::span<const int> subset, bool measure_disagreement, Matrix* next_value);
-  // One Adam step of every critic on MSE(Q_k(s, a), target). Returns the summed loss; *q_mean = mean Q(s, a).
+  // One Adam step of every critic on MSE(Q_k(s, a), target), plus CQL's conservative penalty of weight
+  // cql_weight over `proposals` when they are given. Returns the summed loss, the penalty included; *q_mean = mean
+  // Q(s, a) over the data.
   float regress(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action,
-                const Eigen::Ref<const Matrix>& target, float* q_mean);
+                const Eigen::Ref<const Matrix>& target, float* q_mean, const CqlProposals* proposals = nullptr,
+                float cql_weight = 0.0f);
   // d mean_k Q_k(s, a) / da (act x B) into *grad_action, over the first `critics` critics (0: all K), without
   // touching the critics' parameter gradients. Returns the mean over those k and the batch of Q_k(s, a), and
   // into *mean_abs_q (when given) the batch mean of |mean_k Q_k(s, a)|, TD3+BC's normalizer.
@@ -48,6 +52,9 @@ class CriticEnsemble {
 
  private:
   void stage(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action);
+  // wide_input_ = [s; a] for the data, then [s; proposal] for each of the proposals (states repeated).
+  void stage_with_proposals(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action,
+                            const CqlProposals& proposals);
   // Calls task(k) for every critic k of ks (default: all), spread over the pool as the class comment says.
   template <typename Task>
   void for_each_critic(Task&& task);
@@ -58,9 +65,14 @@ class CriticEnsemble {
   nn::ThreadPool* pool_;
   int whole_;  // critics 0 .. whole_ − 1 run whole on one thread each, T at a time
   std::vector<nn::Mlp> critics_, targets_;
+  // Copies of the critics that run the conservative penalty's (1 + S)·B-column batch, so that no network's buffers
+  // change size between the regression and the actor's B columns (a fixed batch size allocates nothing). Made on
+  // the first conservative step; their parameters are the critics', copied in before each use.
+  std::vector<nn::Mlp> wide_;
   std::vector<nn::Adam> optimizers_;
   std::vector<int> all_;  // 0 … K − 1
   Matrix state_action_;  // (obs + act) x B
+  Matrix wide_input_;    // (obs + act) x (1 + S)·B, the conservative penalty's batch
   Matrix q_next_;        // K x B; with a subset and no disagreement, only the subset's rows are fresh
   Matrix q_subset_;
   Matrix q_actor_;       // critics x B: Q_k(s, π(s)) of the actor's critics

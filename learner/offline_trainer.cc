@@ -102,9 +102,9 @@ void OfflineTrainer::evaluate_now() {
 }
 
 void OfflineTrainer::run(const std::atomic<bool>& stop) {
-  log_->info("training {} offline with {} (K={}, es-alpha={}, bc-alpha={}) for {} gradient steps in {}", config_.env,
-             config_.algo, config_.td3.critics, config_.td3.es.alpha, config_.td3.bc_alpha, config_.steps,
-             run_.root().string());
+  log_->info("training {} offline with {} (K={}, es-alpha={}, bc-alpha={}, cql-weight={}) for {} gradient steps in {}",
+             config_.env, config_.algo, config_.td3.critics, config_.td3.es.alpha, config_.td3.bc_alpha,
+             config_.td3.cql.weight, config_.steps, run_.root().string());
   log_->info("dataset {}: {} transitions{}", config_.dataset, data_.transitions.size(),
              data_.normalizer ? ", states normalized by their mean and std" : "");
   ProgressLine progress(config_.steps);

@@ -1,7 +1,7 @@
 #pragma once
 // The offline mode (es-train --dataset): the agent learns from a fixed D4RL-layout dataset and never acts to
 // collect data. The dataset's transitions (d4rl.qlearning_dataset's, see common/dataset/qlearning.h) fill a ring
-// buffer once; each gradient step samples it uniformly, as TD3+BC's reference does. With --algo td3bc or sacbc
+// buffer once; each gradient step samples it uniformly, as TD3+BC's reference does. With --algo td3bc, sacbc or cql
 // states are normalized by the dataset's mean and std, and the evaluated policy sees its observations through the
 // same map (plain td3 or sac on a dataset, offline baselines without cloning, see raw states).
 // Evaluation is the online mode's (deterministic, seed + 100) every --eval-every gradient steps, and eval.csv adds

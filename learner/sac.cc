@@ -25,6 +25,8 @@ Sac::Sac(int obs_dim, ActionBox box, SacConfig config, uint64_t seed)
     throw std::invalid_argument("sac: --target-subset must be 0 (all) or between 2 and --critics");
   if (config_.policy_delay < 1) throw std::invalid_argument("sac: policy delay must be at least 1");
   if (!(config_.initial_alpha > 0)) throw std::invalid_argument("sac: --initial-alpha must be positive");
+  if (config_.cql.weight > 0.0f && config_.cql.samples < 1)
+    throw std::invalid_argument("sac: the conservative penalty needs --cql-samples > 0");
   if (config_.target_entropy == 0.0f) config_.target_entropy = -static_cast<float>(box_.dim());
   actor_.init_default(rng_);
   actor_.set_thread_pool(&pool_);
@@ -38,6 +40,23 @@ void random_subset(int m, Rng& rng, std::vector<int>* pool, std::vector<int>* ou
     const auto j = i + static_cast<int>(rng.below(static_cast<uint64_t>(n - i)));
     std::swap((*pool)[i], (*pool)[j]);
     out->push_back((*pool)[i]);
+  }
+}
+
+void Sac::propose(const TransitionBatch& batch) {
+  const int n = config_.cql.samples;
+  const Eigen::Index b = batch.size();
+  proposals_.action.resize(box_.dim(), 3 * n * b);  // no-op at a fixed batch size
+  proposals_.log_density.resize(1, 3 * n * b);
+  uniform_proposals(box_, rng_, 0, n * b, &proposals_);
+  for (int group = 1; group <= 2; ++group) {
+    // n draws per state in one pass: the head's output repeated n times, draw-major like the proposals.
+    const Matrix& out = actor_.forward(group == 1 ? batch.obs : batch.next_obs);
+    repeated_out_.resize(out.rows(), n * b);
+    for (int draw = 0; draw < n; ++draw) repeated_out_.middleCols(draw * b, b) = out;
+    sample_tanh_gaussian(repeated_out_, box_, rng_, &proposal_draw_);
+    proposals_.action.middleCols(group * n * b, n * b) = proposal_draw_.action;
+    proposals_.log_density.middleCols(group * n * b, n * b) = proposal_draw_.log_prob;
   }
 }
 
@@ -59,7 +78,10 @@ UpdateStats Sac::update(const TransitionBatch& batch) {
   next_value_ -= alpha * draw_.log_prob;
   target_.resize(1, b);
   bootstrap_target(batch.reward, batch.terminated, next_value_, config_.gamma, target_);
-  stats.critic_loss = critics_.regress(batch.obs, batch.action, target_, &stats.q_mean);
+  const bool conservative = config_.cql.weight > 0.0f;
+  if (conservative) propose(batch);
+  stats.critic_loss = critics_.regress(batch.obs, batch.action, target_, &stats.q_mean,
+                                       conservative ? &proposals_ : nullptr, config_.cql.weight);
   critics_.update_targets(config_.tau);
 
   ++updates_;

@@ -3,7 +3,9 @@
 // configuration: critics regress to y = r + γ(1−terminated)[min_i Q'_i − α_es·std_i Q'_i − α·log π(a'|s')] with
 // a' ~ π(s'); the actor minimizes mean(α·log π − mean_k Q_k) (the paper's Eq. 5); α is tuned towards a target
 // entropy. REDQ = 10 critics, the target minimum over a random subset of 2, 20 updates per env step, one actor
-// update per env step, no ES penalty.
+// update per env step, no ES penalty. With cql.weight > 0 every critic also carries CQL(H)'s conservative penalty
+// (Kumar et al.'s CQL with bc_alpha 0): its proposals are uniform over the box, a ~ π(·|s) and a ~ π(·|s') with
+// their log-probabilities, all evaluated at s, as CQL's reference code does.
 
 #include <vector>
 
@@ -30,6 +32,7 @@ struct SacConfig {
   int target_subset = 0;        // critics in the target minimum; 0: all (SAC), 2: REDQ's M
   int policy_delay = 1;         // critic updates per actor (and α) update; REDQ: its UTD, 20
   float bc_alpha = 0.0f;        // SAC+BC: TD3+BC's cloning term on the sampled action (behavior_cloning.h); 0: none
+  CqlConfig cql;                // conservative penalty on the critics; weight 0 = none
   EsConfig es;
   int threads = 1;              // learner threads (critics and layer products are shared); any count, same bits
 };
@@ -55,6 +58,9 @@ class Sac final : public Agent {
   float alpha() const;
 
  private:
+  // CQL's proposals for this batch into proposals_: uniform, then drawn from π(·|s), then from π(·|s').
+  void propose(const TransitionBatch& batch);
+
   ActionBox box_;
   SacConfig config_;
   Rng rng_;
@@ -67,8 +73,9 @@ class Sac final : public Agent {
   nn::Adam alpha_opt_;
   std::vector<int> subset_pool_, subset_;
   // Workspace, sized once per batch size.
-  TanhGaussianDraw draw_;
-  Matrix next_value_, target_, grad_action_, grad_log_prob_, grad_out_, bc_diff_;
+  TanhGaussianDraw draw_, proposal_draw_;
+  Matrix next_value_, target_, grad_action_, grad_log_prob_, grad_out_, bc_diff_, repeated_out_;
+  CqlProposals proposals_;
 };
 
 }  // namespace es

@@ -17,6 +17,9 @@ Td3::Td3(int obs_dim, ActionBox box, Td3Config config, uint64_t seed)
       actor_opt_(actor_.num_params(), {.lr = config_.actor_lr}),
       critics_(obs_dim, box_.dim(), config_.critics, config_.hidden, config_.critic_lr, rng_, &pool_) {
   if (config_.policy_delay < 1) throw std::invalid_argument("td3: policy delay must be at least 1");
+  if (config_.cql.weight > 0.0f && !(config_.policy_noise > 0.0f && config_.cql.samples > 0))
+    throw std::invalid_argument("td3: the conservative penalty needs --policy-noise > 0 and --cql-samples > 0");
+  proposal_sigma_ = box_.half_range * config_.policy_noise;
   actor_.init_default(rng_);
   actor_target_.params() = actor_.params();
   actor_.set_thread_pool(&pool_);
@@ -25,6 +28,18 @@ Td3::Td3(int obs_dim, ActionBox box, Td3Config config, uint64_t seed)
 
 void Td3::to_box(const Matrix& pre, Matrix* action) const {
   *action = (pre.array().colwise() * box_.half_range.array()).colwise() + box_.mid.array();
+}
+
+void Td3::propose(const TransitionBatch& batch) {
+  const int n = config_.cql.samples;
+  const Eigen::Index b = batch.size();
+  proposals_.action.resize(box_.dim(), 3 * n * b);  // no-op at a fixed batch size
+  proposals_.log_density.resize(1, 3 * n * b);
+  uniform_proposals(box_, rng_, 0, n * b, &proposals_);
+  to_box(actor_.forward(batch.obs), &action_);
+  gaussian_proposals(action_, proposal_sigma_, box_, rng_, n, n * b, &proposals_);
+  to_box(actor_.forward(batch.next_obs), &action_);
+  gaussian_proposals(action_, proposal_sigma_, box_, rng_, n, 2 * n * b, &proposals_);
 }
 
 UpdateStats Td3::update(const TransitionBatch& batch) {
@@ -41,7 +56,10 @@ UpdateStats Td3::update(const TransitionBatch& batch) {
   stats.ensemble_std = critics_.next_value(batch.next_obs, action_, config_.es, {}, true, &next_value_);
   target_.resize(1, batch.size());
   bootstrap_target(batch.reward, batch.terminated, next_value_, config_.gamma, target_);
-  stats.critic_loss = critics_.regress(batch.obs, batch.action, target_, &stats.q_mean);
+  const bool conservative = config_.cql.weight > 0.0f;
+  if (conservative) propose(batch);
+  stats.critic_loss = critics_.regress(batch.obs, batch.action, target_, &stats.q_mean,
+                                       conservative ? &proposals_ : nullptr, config_.cql.weight);
 
   // Delayed actor: ascend mean_k Q_k(s, π(s)), then move every target network.
   if (++updates_ % config_.policy_delay != 0) return stats;

@@ -3,7 +3,9 @@
 // y = r + γ(1−terminated)[min_i Q'_i − α·std_i Q'_i] at the smoothed target action, and the delayed actor
 // ascends the mean of the K critics (the paper's Eq. 5). K = 2, α = 0 is the original TD3. With bc_alpha > 0 it
 // is TD3+BC (Fujimoto & Gu, 2021), for offline data: the actor's loss adds behaviour cloning,
-// −λ·mean Q(s, π(s)) + mean (π(s) − a)², with λ = bc_alpha / mean|Q(s, π(s))| held fixed in each step.
+// −λ·mean Q(s, π(s)) + mean (π(s) − a)², with λ = bc_alpha / mean|Q(s, π(s))| held fixed in each step. With
+// cql.weight > 0 every critic also carries CQL(H)'s conservative penalty (CQL(TD3+BC) with bc_alpha): its proposals
+// are uniform over the box and π(s) and π(s') with Gaussian noise of the target smoothing's std, all at s.
 
 #include <vector>
 
@@ -28,6 +30,7 @@ struct Td3Config {
   int actor_critics = 0;      // the actor ascends the mean of the first N critics: 0 = all K (the paper's Eq. 5),
                               // 1 = Q1 alone (Fujimoto's TD3)
   float bc_alpha = 0.0f;       // TD3+BC's α (its paper: 2.5); 0 = no behaviour cloning
+  CqlConfig cql;              // conservative penalty on the critics; weight 0 = none
   EsConfig es;
   int threads = 1;            // learner threads (critics and layer products are shared); any count, same bits
 };
@@ -49,6 +52,8 @@ class Td3 final : public Agent {
  private:
   // The box action of the tanh output `pre` (act x B), written into *action.
   void to_box(const Matrix& pre, Matrix* action) const;
+  // CQL's proposals for this batch into proposals_: uniform, then around π(s), then around π(s').
+  void propose(const TransitionBatch& batch);
 
   ActionBox box_;
   Td3Config config_;
@@ -60,7 +65,8 @@ class Td3 final : public Agent {
   CriticEnsemble critics_;
   // Workspace, sized once per batch size.
   Matrix action_, next_value_, target_, grad_action_, bc_diff_;
-  Vector grad_scale_;
+  Vector grad_scale_, proposal_sigma_;
+  CqlProposals proposals_;
 };
 
 }  // namespace es

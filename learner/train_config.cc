@@ -8,8 +8,8 @@ namespace es {
 void add_train_flags(CLI::App& app, TrainConfig& c) {
   app.set_config("--config", "", "Read flags from a TOML file (e.g. a run's config.toml); command-line flags win");
   app.add_option("--env", c.env, "Environment id (Hopper-v2, ...)")->capture_default_str();
-  app.add_option("--algo", c.algo, "Algorithm: td3, sac, redq; offline (with --dataset): td3bc, sacbc")
-      ->capture_default_str()->check(CLI::IsMember({"td3", "sac", "redq", "td3bc", "sacbc"}));
+  app.add_option("--algo", c.algo, "Algorithm: td3, sac, redq; offline (with --dataset): td3bc, sacbc, cql")
+      ->capture_default_str()->check(CLI::IsMember({"td3", "sac", "redq", "td3bc", "sacbc", "cql"}));
   app.add_option("--model-dir", c.model_dir, "Directory of MJCF models (default: $ES_MODEL_DIR or built-in)");
   app.add_flag("--contact-forces", c.contact_forces, "Compute cfrc_ext (MuJoCo-1.50-era v2); off = mujoco-py 2.x");
   app.add_option("--steps", c.steps, "Total env steps (with --dataset: gradient steps)")->capture_default_str();
@@ -57,6 +57,12 @@ void add_train_flags(CLI::App& app, TrainConfig& c) {
   app.add_option("--bc-alpha", c.td3.bc_alpha,
                  "TD3+BC's alpha: the actor's Q term weighs alpha / mean|Q| against behaviour cloning; "
                  "-1: td3bc and sacbc 2.5, others 0")->capture_default_str();
+  app.add_option("--cql-weight", c.td3.cql.weight,
+                 "Offline: CQL(H)'s conservative penalty on every critic, this times (logsumexp over proposals - Q on "
+                 "the data); -1: cql 5, others 0")->capture_default_str();
+  app.add_option("--cql-samples", c.td3.cql.samples,
+                 "Proposals of each kind per state for the penalty (uniform, policy at s, policy at s')")
+      ->capture_default_str();
   app.add_option("--policy-delay", c.td3.policy_delay, "Critic updates per actor update; 0: td3 2, sac 1, redq 20")->capture_default_str();
   app.add_option("--target-subset", c.sac.target_subset,
                  "sac/redq: critics in the target minimum, 0 = all; -1: sac 0, redq 2")->capture_default_str();
@@ -76,6 +82,7 @@ struct AlgoDefaults {
   int target_subset;
   float es_alpha;
   float bc_alpha = 0.0f;
+  float cql_weight = 0.0f;
 };
 
 AlgoDefaults algo_defaults(const std::string& algo) {
@@ -89,7 +96,10 @@ AlgoDefaults algo_defaults(const std::string& algo) {
                                .target_subset = 0, .es_alpha = 0.2f, .bc_alpha = 2.5f};
   if (algo == "sacbc") return {.critics = 2, .policy_delay = 1, .updates_per_step = 1, .start_steps = 0,
                                .target_subset = 0, .es_alpha = 0.2f, .bc_alpha = 2.5f};
-  throw std::invalid_argument("--algo " + algo + ": unknown algorithm (known: td3, sac, redq, td3bc, sacbc)");
+  // CQL(TD3+BC): TD3+BC whose critics carry CQL's penalty (weight 5, CQL's Gym setting) in place of ES's.
+  if (algo == "cql") return {.critics = 2, .policy_delay = 2, .updates_per_step = 1, .start_steps = 0,
+                             .target_subset = 0, .es_alpha = 0.0f, .bc_alpha = 2.5f, .cql_weight = 5.0f};
+  throw std::invalid_argument("--algo " + algo + ": unknown algorithm (known: td3, sac, redq, td3bc, sacbc, cql)");
 }
 
 }  // namespace
@@ -126,6 +136,11 @@ void finalize(TrainConfig& c) {
   if (c.td3.bc_alpha == -1.0f) c.td3.bc_alpha = d.bc_alpha;
   require(std::isfinite(c.td3.bc_alpha) && c.td3.bc_alpha >= 0, "--bc-alpha must be a finite number >= 0");
   require(c.td3.bc_alpha == 0 || c.algo != "redq", "--bc-alpha does not apply to redq");
+  if (c.td3.cql.weight == -1.0f) c.td3.cql.weight = d.cql_weight;
+  require(std::isfinite(c.td3.cql.weight) && c.td3.cql.weight >= 0, "--cql-weight must be a finite number >= 0");
+  require(c.td3.cql.weight == 0 || learns_from_data(c.algo),
+          "--cql-weight is an offline regularizer: it applies to td3bc, sacbc and cql");
+  require(c.td3.cql.samples >= 1 && c.td3.cql.samples <= 100, "--cql-samples must be between 1 and 100");
   require(!learns_from_data(c.algo) || !c.dataset.empty(),
           "--algo " + c.algo + " learns offline: give it --dataset FILE");
   require(c.exploration.start_steps >= 0, "--start-steps must be non-negative");
@@ -148,7 +163,7 @@ void finalize(TrainConfig& c) {
   c.td3.es.sample_std = !c.es_population_std;
 }
 
-bool learns_from_data(const std::string& algo) { return algo == "td3bc" || algo == "sacbc"; }
+bool learns_from_data(const std::string& algo) { return algo == "td3bc" || algo == "sacbc" || algo == "cql"; }
 
 env::EnvOptions env_options(const TrainConfig& c) {
   return {.model_dir = c.model_dir, .contact_forces = c.contact_forces};

@@ -59,6 +59,19 @@ awk -F, 'NR > 1 { want = 100 * ($4 + 20.272305) / (3234.3 + 20.272305); if ((wan
 # SAC+BC trains on the same file (states normalized too: its policy.bin carries the map).
 timeout 120 "$train" "${offline[@]/td3bc/sacbc}" --steps 400 --run-dir "$tmp/sacbc" >/dev/null 2>&1 || fail_check "sacbc run failed"
 [ "$(wc -l <"$tmp/sacbc/eval.csv")" -eq 3 ] || fail_check "sacbc's eval.csv: $(cat "$tmp/sacbc/eval.csv")"
+# CQL(TD3+BC): TD3+BC (ES off) whose critics carry CQL's penalty, weight 5; it is in their loss, which so differs.
+timeout 120 "$train" "${offline[@]/td3bc/cql}" --steps 400 --run-dir "$tmp/cql" >/dev/null 2>&1 ||
+  fail_check "cql run failed"
+grep -q "with cql (K=2, es-alpha=0, bc-alpha=2.5, cql-weight=5)" "$tmp/cql/log.txt" || fail_check "cql's defaults: $(grep training "$tmp/cql/log.txt")"
+[ "$(wc -l <"$tmp/cql/eval.csv")" -eq 3 ] || fail_check "cql's eval.csv: $(cat "$tmp/cql/eval.csv")"
+timeout 120 "$train" "${offline[@]}" --es-alpha 0 --steps 400 --run-dir "$tmp/td3bc0" >/dev/null 2>&1 ||
+  fail_check "td3bc (es-alpha 0) run failed"
+cmp -s <(cut -d, -f4 "$tmp/cql/train.csv") <(cut -d, -f4 "$tmp/td3bc0/train.csv") &&
+  fail_check "cql's critic losses are td3bc's: no penalty"
+program=$train
+expect_error "--cql-weight is an offline regularizer" --algo td3 --cql-weight 5 --run-dir "$tmp/o10"
+expect_error "--cql-weight must be a finite number >= 0" --algo cql --cql-weight nan --dataset "$tmp/random.hdf5" \
+  --run-dir "$tmp/o11"
 
 # An online run's replay, written as a D4RL file (D4RL's *-replay sets), trains offline as any dataset does.
 timeout 120 "$train" --steps 1500 --start-steps 500 --hidden 32,32 --batch-size 64 --eval-every 500 --eval-episodes 1 \

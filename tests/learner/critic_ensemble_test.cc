@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "common/nn/thread_pool.h"
 #include "common/rng.h"
@@ -102,6 +103,113 @@ TEST(CriticEnsemble, ActionGradientOfTheFirstNCriticsMatchesFiniteDifferences) {
   EXPECT_EQ(all, four);
   Matrix ignored;
   EXPECT_THROW(critics.mean_q_action_gradient(obs, action, &ignored, 5), std::invalid_argument);
+}
+
+// A ReLU critic's output at parameters theta (each layer W, out x in column-major, then b), in double: fine enough
+// for the small steps that keep a finite difference off the ReLU kinks of 30 columns x 32 units.
+Eigen::MatrixXd forward_double(const nn::MlpSpec& spec, const Vector& theta, Eigen::MatrixXd x) {
+  std::vector<int> widths = {spec.input_dim};
+  widths.insert(widths.end(), spec.hidden.begin(), spec.hidden.end());
+  widths.push_back(spec.output_dim);
+  Eigen::Index at = 0;
+  for (size_t l = 0; l + 1 < widths.size(); ++l) {
+    const int in = widths[l], out = widths[l + 1];
+    const Eigen::MatrixXd w = Eigen::Map<const Matrix>(theta.data() + at, out, in).cast<double>();
+    const Eigen::VectorXd bias = Eigen::Map<const Vector>(theta.data() + at + out * in, out).cast<double>();
+    at += out * in + out;
+    x = (w * x).colwise() + bias;
+    if (l + 2 < widths.size()) x = x.cwiseMax(0.0);
+  }
+  return x;
+}
+
+// Critic `spec` at parameters theta: MSE(Q(s, a), y) + w · mean_j [log Σ_n exp(Q(s_j, a_nj) − log μ_nj) − Q(s_j, a_j)],
+// in double, from forward passes alone.
+double conservative_loss(const nn::MlpSpec& spec, const Vector& theta, const Matrix& obs, const Matrix& action,
+                         const Matrix& y, const CqlProposals& p, double weight) {
+  const Eigen::Index b = obs.cols(), s = p.action.cols() / b;
+  Eigen::MatrixXd sa(obs.rows() + action.rows(), b);
+  sa << obs.cast<double>(), action.cast<double>();
+  const Eigen::MatrixXd q_data = forward_double(spec, theta, sa);
+  double mse = 0.0, penalty = 0.0;
+  for (Eigen::Index j = 0; j < b; ++j) mse += std::pow(q_data(0, j) - y(0, j), 2) / b;
+  std::vector<double> sums(static_cast<size_t>(b), 0.0);
+  for (Eigen::Index n = 0; n < s; ++n) {
+    sa.bottomRows(action.rows()) = p.action.middleCols(n * b, b).cast<double>();
+    const Eigen::MatrixXd q = forward_double(spec, theta, sa);
+    for (Eigen::Index j = 0; j < b; ++j) sums[j] += std::exp(q(0, j) - p.log_density(0, n * b + j));
+  }
+  for (Eigen::Index j = 0; j < b; ++j) penalty += (std::log(sums[j]) - q_data(0, j)) / b;
+  return mse + weight * penalty;
+}
+
+TEST(CriticEnsemble, ConservativeRegressionGradientIsTheFiniteDifferenceOfItsLoss) {
+  Rng rng(5);
+  nn::ThreadPool pool(2);
+  CriticEnsemble critics(3, 2, 3, {16, 16}, 1e-3f, rng, &pool);  // 2 critics whole on a thread, 1 shared  // 2 critics whole on a thread, 1 shared
+  const int b = 6, s = 4;
+  Matrix obs(3, b), action(2, b), y(1, b);
+  for (Eigen::Index i = 0; i < obs.size(); ++i) obs.data()[i] = static_cast<float>(rng.normal());
+  for (Eigen::Index i = 0; i < action.size(); ++i) action.data()[i] = static_cast<float>(rng.uniform(-1, 1));
+  for (Eigen::Index i = 0; i < y.size(); ++i) y.data()[i] = static_cast<float>(rng.normal());
+  CqlProposals p{Matrix(2, s * b), Matrix(1, s * b)};
+  for (Eigen::Index i = 0; i < p.action.size(); ++i) p.action.data()[i] = static_cast<float>(rng.uniform(-1, 1));
+  for (Eigen::Index i = 0; i < p.log_density.size(); ++i) p.log_density.data()[i] = static_cast<float>(rng.normal());
+  const double weight = 3.0;
+  std::vector<Vector> theta;
+  for (int k = 0; k < critics.size(); ++k) theta.push_back(critics.critic(k).params());
+  float q_mean = 0.0f;
+  const float loss = critics.regress(obs, action, y, &q_mean, &p, static_cast<float>(weight));
+  double expected_loss = 0.0, expected_q = 0.0;
+  for (int k = 0; k < critics.size(); ++k) {
+    expected_loss += conservative_loss(critics.critic(k).spec(), theta[k], obs, action, y, p, weight);
+    nn::Mlp net = critics.critic(k);
+    net.params() = theta[k];
+    Matrix sa(5, b);
+    sa << obs, action;
+    expected_q += net.forward(sa).sum() / (3.0 * b);
+  }
+  EXPECT_NEAR(loss, expected_loss, 1e-4 * std::abs(expected_loss));
+  EXPECT_NEAR(q_mean, expected_q, 1e-5) << "q_mean must average the data's values only";
+  for (int k = 0; k < critics.size(); ++k) {
+    const auto grads = critics.critic(k).grads();
+    EXPECT_NE(critics.critic(k).params(), theta[k]) << "critic " << k << " took no step";
+    int checked = 0;
+    for (Eigen::Index i = 0; i < theta[k].size(); i += 3) {
+      const double h = 1e-5;
+      const auto& spec = critics.critic(k).spec();
+      // The parameters are floats: divide by the step they actually took.
+      Vector up_f = theta[k], down_f = theta[k];
+      up_f[i] += static_cast<float>(h);
+      down_f[i] -= static_cast<float>(h);
+      const double step = double{up_f[i]} - down_f[i];
+      const double fd = (conservative_loss(spec, up_f, obs, action, y, p, weight) -
+                         conservative_loss(spec, down_f, obs, action, y, p, weight)) / step;
+      EXPECT_NEAR(grads[i], fd, 1e-3 + 1e-2 * std::abs(fd)) << "critic " << k << ", parameter " << i;
+      ++checked;
+    }
+    EXPECT_GT(checked, 100);
+  }
+}
+
+TEST(CriticEnsemble, ConservativeRegressionAtWeightZeroIsThePlainOneAndRefusesPartBlocks) {
+  Rng a(6), b(6);
+  CriticEnsemble plain(3, 2, 2, {8}, 1e-3f, a), wide(3, 2, 2, {8}, 1e-3f, b);
+  Matrix obs(3, 4), action(2, 4), y(1, 4);
+  for (Eigen::Index i = 0; i < obs.size(); ++i) obs.data()[i] = static_cast<float>(a.normal());
+  for (Eigen::Index i = 0; i < action.size(); ++i) action.data()[i] = static_cast<float>(a.uniform(-1, 1));
+  for (Eigen::Index i = 0; i < y.size(); ++i) y.data()[i] = static_cast<float>(a.normal());
+  CqlProposals p{Matrix::Constant(2, 8, 0.5f), Matrix::Zero(1, 8)};
+  float q_plain = 0.0f, q_wide = 0.0f;
+  for (int step = 0; step < 3; ++step) {
+    const float l_plain = plain.regress(obs, action, y, &q_plain);
+    const float l_wide = wide.regress(obs, action, y, &q_wide, &p, 0.0f);
+    EXPECT_NEAR(l_wide, l_plain, 1e-6f * std::abs(l_plain)) << "step " << step;
+    EXPECT_NEAR(q_wide, q_plain, 1e-6f) << "step " << step;
+  }
+  for (int k = 0; k < 2; ++k) EXPECT_TRUE(wide.critic(k).params().isApprox(plain.critic(k).params(), 1e-6f));
+  CqlProposals odd{Matrix::Zero(2, 5), Matrix::Zero(1, 5)};
+  EXPECT_THROW(plain.regress(obs, action, y, &q_plain, &odd, 1.0f), std::invalid_argument) << "5 columns, batch 4";
 }
 
 }  // namespace

@@ -209,27 +209,31 @@ TEST_F(NoAlloc, PolicyWithNormalizedInputsActs) {
 TEST_F(NoAlloc, Td3Update) {
   for (int threads : {1, 2}) {
     for (int critics : {2, 3}) {
-      for (float bc_alpha : {0.0f, 2.5f}) {  // TD3, TD3+BC
-        Td3Config c;
+      for (auto [bc_alpha, cql] : {std::pair{0.0f, 0.0f}, std::pair{2.5f, 0.0f}, std::pair{2.5f, 5.0f}}) {
+        Td3Config c;  // TD3, TD3+BC, CQL(TD3+BC)
         c.critics = critics;
         c.threads = threads;
         c.bc_alpha = bc_alpha;
+        c.cql.weight = cql;
         Td3 agent(11, unit_box(3), c, 1);
         check_updates(agent, 11, 3, ("td3, " + std::to_string(critics) + " critics, bc-alpha " +
-                                     std::to_string(bc_alpha) + ", threads " + std::to_string(threads)).c_str());
+                                     std::to_string(bc_alpha) + ", cql " + std::to_string(cql) + ", threads " +
+                                     std::to_string(threads)).c_str());
       }
     }
   }
 }
 
-TEST_F(NoAlloc, SacSacBcAndRedqUpdate) {
+TEST_F(NoAlloc, SacSacBcCqlAndRedqUpdate) {
   for (int threads : {1, 2}) {
-    for (auto [critics, subset, bc_alpha] : {std::tuple{2, 0, 0.0f}, std::tuple{5, 2, 0.0f}, std::tuple{2, 0, 2.5f}}) {
+    for (auto [critics, subset, bc_alpha, cql] : {std::tuple{2, 0, 0.0f, 0.0f}, std::tuple{5, 2, 0.0f, 0.0f},
+                                                  std::tuple{2, 0, 2.5f, 0.0f}, std::tuple{2, 0, 2.5f, 5.0f}}) {
       SacConfig c;
       c.critics = critics;
       c.target_subset = subset;
       c.policy_delay = subset > 0 ? 2 : 1;
       c.bc_alpha = bc_alpha;  // SAC+BC
+      c.cql.weight = cql;     // with CQL's penalty
       c.threads = threads;
       Sac agent(11, unit_box(3), c, 1);
       check_updates(agent, 11, 3, ("sac, " + std::to_string(critics) + " critics, threads " + std::to_string(threads)).c_str());
