@@ -92,7 +92,8 @@ class PaperGrid(unittest.TestCase):
         self.assertIn(f"todo     {held}", self.grid("status", seeds="2", alphas="0.2").stdout)
 
     def test_offline_grid(self):
-        # A D4RL-named dataset es-collect records; the grid trains TD3+BC on it at two ES α and tables the scores.
+        # A D4RL-named dataset es-collect records; the grid trains TD3+BC on it at two ES α and CQL(TD3+BC), and
+        # tables the scores.
         datasets = os.path.join(self.tmp.name, "d4rl")
         os.makedirs(datasets)
         collect = os.path.join(os.path.dirname(os.path.dirname(ES_TRAIN)), "tools", "es-collect")
@@ -101,7 +102,7 @@ class PaperGrid(unittest.TestCase):
         out = os.path.join(self.tmp.name, "table2")
 
         def grid(command, *more, check=True):
-            argv = [sys.executable, GRID, command, "--datasets", datasets, "--out", out, "--algos", "td3bc",
+            argv = [sys.executable, GRID, command, "--datasets", datasets, "--out", out, "--algos", "td3bc,cql",
                     "--alphas", "0,0.2", "--seeds", "0", "--steps", "1000", "--eval-every", "500",
                     "--es-train", ES_TRAIN, "--extra=--hidden 32,32 --batch-size 64 --eval-episodes 1", *more]
             p = subprocess.run(argv, capture_output=True, text=True, timeout=600)
@@ -109,10 +110,15 @@ class PaperGrid(unittest.TestCase):
                 self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
             return p
 
-        self.assertIn("2 todo of 2 cells", grid("status").stdout)
-        self.assertIn("--dataset " + os.path.join(datasets, "hopper-random-v2.hdf5"), grid("list").stdout)
-        self.assertEqual(grid("run").stdout.count("finished "), 2)
-        self.assertIn("2 done of 2 cells", grid("status").stdout)
+        self.assertIn("3 todo of 3 cells", grid("status").stdout)
+        lines = grid("list").stdout.splitlines()
+        self.assertTrue(all("--dataset " + os.path.join(datasets, "hopper-random-v2.hdf5") in line for line in lines))
+        cql_line = [line for line in lines if "--algo cql" in line]
+        self.assertEqual(len(cql_line), 1)
+        self.assertIn(os.path.join(out, "hopper-random-v2", "cql", "seed0"), cql_line[0])
+        self.assertNotIn("--es-alpha", cql_line[0], "CQL(TD3+BC) runs at its own settings")
+        self.assertEqual(grid("run").stdout.count("finished "), 3)
+        self.assertIn("3 done of 3 cells", grid("status").stdout)
         cell = os.path.join(out, "hopper-random-v2", "td3bc-es0.2", "seed0")
         with open(os.path.join(cell, "eval.csv")) as f:
             rows = f.read().strip().splitlines()
@@ -121,10 +127,11 @@ class PaperGrid(unittest.TestCase):
         self.assertIn("## hopper-random-v2, TD3+BC family", table)
         self.assertIn("last-2 D4RL normalized score by step 1000", table)
         self.assertIn("| TD3+BC + ES α=0.2 | 1 |", table)
+        self.assertIn("| CQL(TD3+BC) | 1 |", table)
         p = grid("status", "--envs", "pen-human-v1", check=False)
         self.assertIn("cannot tell the task of dataset 'pen-human-v1'", p.stderr)
         p = grid("status", "--algos", "redq", check=False)
-        self.assertIn("unknown --algos redq (td3bc, sacbc)", p.stderr)
+        self.assertIn("unknown --algos redq (td3bc, sacbc, cql)", p.stderr)
 
     def test_refuses_steps_off_the_evaluation_grid(self):
         p = self.grid("status", steps=1500, check=False)
