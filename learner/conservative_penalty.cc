@@ -41,6 +41,12 @@ void uniform_proposals(const ActionBox& box, Rng& rng, Eigen::Index first, Eigen
   }
 }
 
+void start_proposals(const ActionBox& box, Rng& rng, int n, Eigen::Index b, CqlProposals* p) {
+  p->action.resize(box.dim(), 3 * n * b);
+  p->log_density.resize(1, 3 * n * b);
+  uniform_proposals(box, rng, 0, n * b, p);
+}
+
 void gaussian_proposals(const Eigen::Ref<const Matrix>& mean, const Vector& sigma, const ActionBox& box, Rng& rng,
                         int n, Eigen::Index first, CqlProposals* p) {
   const auto half_log_2pi = static_cast<float>(0.5 * std::log(2.0 * M_PI));

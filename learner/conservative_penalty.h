@@ -29,6 +29,9 @@ float add_conservative_penalty(const Eigen::Ref<const Matrix>& q, const Eigen::R
 
 // Proposal columns [first, first + count) of *p drawn uniformly over the box (log μ = −Σ_i log(high_i − low_i)).
 void uniform_proposals(const ActionBox& box, Rng& rng, Eigen::Index first, Eigen::Index count, CqlProposals* p);
+// The agents' start: sizes *p for 3n proposals per state of a batch of b (no allocation at a fixed b) and draws the
+// first n·b uniformly; the policy's two kinds go into columns [n·b, 2n·b) and [2n·b, 3n·b).
+void start_proposals(const ActionBox& box, Rng& rng, int n, Eigen::Index b, CqlProposals* p);
 // Proposal columns [first, first + n·B) of *p: n draws per column j of mean (act x B) of mean_j + σ ⊙ ε, ε ~ N(0, I),
 // clipped to the box; log μ is the Gaussian's density (the clip's mass at the box's faces is not counted).
 void gaussian_proposals(const Eigen::Ref<const Matrix>& mean, const Vector& sigma, const ActionBox& box, Rng& rng,

@@ -46,9 +46,7 @@ void random_subset(int m, Rng& rng, std::vector<int>* pool, std::vector<int>* ou
 void Sac::propose(const TransitionBatch& batch) {
   const int n = config_.cql.samples;
   const Eigen::Index b = batch.size();
-  proposals_.action.resize(box_.dim(), 3 * n * b);  // no-op at a fixed batch size
-  proposals_.log_density.resize(1, 3 * n * b);
-  uniform_proposals(box_, rng_, 0, n * b, &proposals_);
+  start_proposals(box_, rng_, n, b, &proposals_);
   for (int group = 1; group <= 2; ++group) {
     // n draws per state in one pass: the head's output repeated n times, draw-major like the proposals.
     const Matrix& out = actor_.forward(group == 1 ? batch.obs : batch.next_obs);

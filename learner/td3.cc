@@ -33,9 +33,7 @@ void Td3::to_box(const Matrix& pre, Matrix* action) const {
 void Td3::propose(const TransitionBatch& batch) {
   const int n = config_.cql.samples;
   const Eigen::Index b = batch.size();
-  proposals_.action.resize(box_.dim(), 3 * n * b);  // no-op at a fixed batch size
-  proposals_.log_density.resize(1, 3 * n * b);
-  uniform_proposals(box_, rng_, 0, n * b, &proposals_);
+  start_proposals(box_, rng_, n, b, &proposals_);
   to_box(actor_.forward(batch.obs), &action_);
   gaussian_proposals(action_, proposal_sigma_, box_, rng_, n, n * b, &proposals_);
   to_box(actor_.forward(batch.next_obs), &action_);
