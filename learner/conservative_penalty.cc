@@ -33,22 +33,27 @@ float add_conservative_penalty(const Eigen::Ref<const Matrix>& q, const Eigen::R
   return static_cast<float>(weight * total / static_cast<double>(b));
 }
 
-void uniform_proposals(const ActionBox& box, Rng& rng, Eigen::Index first, Eigen::Index count, CqlProposals* p) {
+void uniform_proposals(const ActionBox& box, Rng& rng, Eigen::Index first, Eigen::Index count,
+                       ConservativePenalty* p) {
   const float log_mu = -(box.high - box.low).array().log().sum();
   for (Eigen::Index c = first; c < first + count; ++c) {
-    for (int i = 0; i < box.dim(); ++i) p->action(i, c) = static_cast<float>(rng.uniform(box.low[i], box.high[i]));
+    for (int i = 0; i < box.dim(); ++i) p->actions(i, c) = static_cast<float>(rng.uniform(box.low[i], box.high[i]));
     p->log_density(0, c) = log_mu;
   }
 }
 
-void start_proposals(const ActionBox& box, Rng& rng, int n, Eigen::Index b, CqlProposals* p) {
-  p->action.resize(box.dim(), 3 * n * b);
+void start_proposals(const ActionBox& box, Rng& rng, const Eigen::Ref<const Matrix>& obs, int n,
+                     ConservativePenalty* p) {
+  const Eigen::Index b = obs.cols();
+  p->states.resize(obs.rows(), 3 * n * b);
+  for (int block = 0; block < 3 * n; ++block) p->states.middleCols(block * b, b) = obs;
+  p->actions.resize(box.dim(), 3 * n * b);
   p->log_density.resize(1, 3 * n * b);
   uniform_proposals(box, rng, 0, n * b, p);
 }
 
 void gaussian_proposals(const Eigen::Ref<const Matrix>& mean, const Vector& sigma, const ActionBox& box, Rng& rng,
-                        int n, Eigen::Index first, CqlProposals* p) {
+                        int n, Eigen::Index first, ConservativePenalty* p) {
   const auto half_log_2pi = static_cast<float>(0.5 * std::log(2.0 * M_PI));
   const float log_norm = -(sigma.array().log().sum() + half_log_2pi * static_cast<float>(box.dim()));
   const Eigen::Index b = mean.cols();
@@ -58,7 +63,7 @@ void gaussian_proposals(const Eigen::Ref<const Matrix>& mean, const Vector& sigm
       float log_mu = log_norm;
       for (int i = 0; i < box.dim(); ++i) {
         const auto eps = static_cast<float>(rng.normal());
-        p->action(i, c) = std::clamp(mean(i, j) + sigma[i] * eps, box.low[i], box.high[i]);
+        p->actions(i, c) = std::clamp(mean(i, j) + sigma[i] * eps, box.low[i], box.high[i]);
         log_mu -= 0.5f * eps * eps;
       }
       p->log_density(0, c) = log_mu;

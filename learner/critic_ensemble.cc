@@ -88,42 +88,44 @@ float CriticEnsemble::next_value(const Eigen::Ref<const Matrix>& next_obs, const
   return disagreement;
 }
 
-void CriticEnsemble::stage_with_proposals(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action,
-                                          const CqlProposals& proposals) {
-  const Eigen::Index b = obs.cols(), blocks = 1 + proposals.action.cols() / b;
-  wide_input_.resize(obs_dim_ + action.rows(), blocks * b);  // no-op at a fixed batch size
-  for (Eigen::Index n = 0; n < blocks; ++n) wide_input_.block(0, n * b, obs_dim_, b) = obs;
+void CriticEnsemble::stage_wide(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action,
+                                const CriticRegularizer& reg) {
+  const Eigen::Index b = obs.cols(), n = reg.action().cols();
+  if (reg.obs().cols() != n || reg.obs().rows() != obs_dim_ || reg.action().rows() != action.rows())
+    throw std::invalid_argument("critic ensemble: the regularizer's columns do not fit the batch's shapes");
+  wide_input_.resize(obs_dim_ + action.rows(), b + n);  // no-op at a fixed batch size
+  wide_input_.topLeftCorner(obs_dim_, b) = obs;
   wide_input_.bottomLeftCorner(action.rows(), b) = action;
-  wide_input_.bottomRightCorner(action.rows(), proposals.action.cols()) = proposals.action;
+  wide_input_.topRightCorner(obs_dim_, n) = reg.obs();
+  wide_input_.bottomRightCorner(action.rows(), n) = reg.action();
 }
 
 float CriticEnsemble::regress(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action,
-                              const Eigen::Ref<const Matrix>& target, float* q_mean, const CqlProposals* proposals,
-                              float cql_weight) {
-  const bool conservative = proposals != nullptr;
+                              const Eigen::Ref<const Matrix>& target, float* q_mean, const CriticRegularizer* reg) {
   const Eigen::Index b = obs.cols();
-  if (conservative) {
-    if (proposals->action.cols() % b != 0 || proposals->log_density.cols() != proposals->action.cols())
-      throw std::invalid_argument("critic ensemble: the proposals are not whole blocks of the batch");
+  if (reg != nullptr) {
     if (wide_.empty()) wide_ = critics_;
-    stage_with_proposals(obs, action, *proposals);
+    stage_wide(obs, action, *reg);
   } else {
     stage(obs, action);
   }
+  const float data_weight = reg != nullptr ? reg->data_weight() : 1.0f;
   for_each_critic([&](int k) {
-    nn::Mlp& net = conservative ? wide_[k] : critics_[k];
-    if (conservative) net.params() = critics_[k].params();
-    const Matrix& q = net.forward_view(conservative ? wide_input_ : state_action_);
+    nn::Mlp& net = reg != nullptr ? wide_[k] : critics_[k];
+    if (reg != nullptr) net.params() = critics_[k].params();
+    const Matrix& q = net.forward_view(reg != nullptr ? wide_input_ : state_action_);
     q_sum_[k] = q.leftCols(b).sum();
     grad_q_[k].resize(1, q.cols());
     loss_[k] = nn::mse_loss(q.leftCols(b), target, grad_q_[k].leftCols(b));
-    if (conservative) {
+    if (reg != nullptr) {
+      loss_[k] *= data_weight;
+      grad_q_[k].leftCols(b) *= data_weight;
       grad_q_[k].rightCols(q.cols() - b).setZero();
-      loss_[k] += add_conservative_penalty(q, proposals->log_density, cql_weight, &grad_q_[k]);
+      loss_[k] += reg->add_loss(q, b, &grad_q_[k]);
     }
     net.backward_params(grad_q_[k]);
     // critic(k).grads() holds the step's dL/dθ either way.
-    if (conservative) critics_[k].grads() = net.grads();
+    if (reg != nullptr) critics_[k].grads() = net.grads();
     optimizers_[k].step(critics_[k].params(), critics_[k].grads());
   });
   float loss = 0.0f;
@@ -134,6 +136,18 @@ float CriticEnsemble::regress(const Eigen::Ref<const Matrix>& obs, const Eigen::
   }
   *q_mean = static_cast<float>(q_sum / static_cast<double>(size() * b));
   return loss;
+}
+
+void CriticEnsemble::values(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action,
+                            Eigen::Index batch, Matrix* q) {
+  if (obs.cols() % batch != 0 || action.cols() != obs.cols())
+    throw std::invalid_argument("critic ensemble: values wants whole batches of columns");
+  q->resize(size(), obs.cols());
+  for (Eigen::Index first = 0; first < obs.cols(); first += batch) {
+    stage(obs.middleCols(first, batch), action.middleCols(first, batch));
+    for_each_critic([&](int k) { critics_[k].forward_view(state_action_); });
+    for (int k = 0; k < size(); ++k) q->block(k, first, 1, batch) = critics_[k].output();
+  }
 }
 
 float CriticEnsemble::mean_q_action_gradient(const Eigen::Ref<const Matrix>& obs,

@@ -14,10 +14,23 @@
 #include "common/nn/adam.h"
 #include "common/nn/mlp.h"
 #include "common/rng.h"
-#include "learner/conservative_penalty.h"
 #include "learner/es_target.h"
 
 namespace es {
+
+// What a critic regularizer (CQL's penalty, MCQ's pseudo-targets) adds to every critic's regression: N more
+// (state, action) columns, and a loss on the critics' values there.
+class CriticRegularizer {
+ public:
+  virtual ~CriticRegularizer() = default;
+  virtual const Matrix& obs() const = 0;     // obs x N
+  virtual const Matrix& action() const = 0;  // act x N
+  // The weight of the data's MSE term (MCQ's λ; 1 otherwise).
+  virtual float data_weight() const { return 1.0f; }
+  // q is 1 x (B + N): the batch's values, then the columns'. Adds dLoss/dq into *grad (same shape) and returns
+  // the loss. Allocates nothing.
+  virtual float add_loss(const Eigen::Ref<const Matrix>& q, Eigen::Index batch, Matrix* grad) const = 0;
+};
 
 class CriticEnsemble {
  public:
@@ -34,12 +47,14 @@ class CriticEnsemble {
   // and measure_disagreement false, only the subset's critics run (REDQ's 2 of 10) and it returns NaN.
   float next_value(const Eigen::Ref<const Matrix>& next_obs, const Eigen::Ref<const Matrix>& next_action,
                    const EsConfig& es, std::span<const int> subset, bool measure_disagreement, Matrix* next_value);
-  // One Adam step of every critic on MSE(Q_k(s, a), target), plus CQL's conservative penalty of weight
-  // cql_weight over `proposals` when they are given. Returns the summed loss, the penalty included; *q_mean = mean
-  // Q(s, a) over the data.
+  // One Adam step of every critic on MSE(Q_k(s, a), target), weighted and joined by the regularizer's loss on
+  // its columns when one is given. Returns the loss summed over critics; *q_mean = mean Q(s, a) over the data.
   float regress(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action,
-                const Eigen::Ref<const Matrix>& target, float* q_mean, const CqlProposals* proposals = nullptr,
-                float cql_weight = 0.0f);
+                const Eigen::Ref<const Matrix>& target, float* q_mean, const CriticRegularizer* reg = nullptr);
+  // Q_k(s, a) of every critic (K x N) for N columns in whole batches of B, the batch size the critics train at
+  // (so no buffer changes size): MCQ's pseudo-targets. Touches no parameter gradient.
+  void values(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action, Eigen::Index batch,
+              Matrix* q);
   // d mean_k Q_k(s, a) / da (act x B) into *grad_action, over the first `critics` critics (0: all K), without
   // touching the critics' parameter gradients. Returns the mean over those k and the batch of Q_k(s, a), and
   // into *mean_abs_q (when given) the batch mean of |mean_k Q_k(s, a)|, TD3+BC's normalizer.
@@ -52,9 +67,9 @@ class CriticEnsemble {
 
  private:
   void stage(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action);
-  // wide_input_ = [s; a] for the data, then [s; proposal] for each of the proposals (states repeated).
-  void stage_with_proposals(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action,
-                            const CqlProposals& proposals);
+  // wide_input_ = [s; a] for the data, then the regularizer's columns.
+  void stage_wide(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action,
+                  const CriticRegularizer& reg);
   // Calls task(k) for every critic k of ks (default: all), spread over the pool as the class comment says.
   template <typename Task>
   void for_each_critic(Task&& task);
@@ -65,14 +80,14 @@ class CriticEnsemble {
   nn::ThreadPool* pool_;
   int whole_;  // critics 0 .. whole_ − 1 run whole on one thread each, T at a time
   std::vector<nn::Mlp> critics_, targets_;
-  // Copies of the critics that run the conservative penalty's (1 + S)·B-column batch, so that no network's buffers
-  // change size between the regression and the actor's B columns (a fixed batch size allocates nothing). Made on
-  // the first conservative step; their parameters are the critics', copied in before each use.
+  // Copies of the critics that run a regularizer's B + N-column batch, so that no network's buffers change size
+  // between the regression and the actor's B columns (a fixed batch size allocates nothing). Made on the first
+  // regularized step; their parameters are the critics', copied in before each use.
   std::vector<nn::Mlp> wide_;
   std::vector<nn::Adam> optimizers_;
   std::vector<int> all_;  // 0 … K − 1
   Matrix state_action_;  // (obs + act) x B
-  Matrix wide_input_;    // (obs + act) x (1 + S)·B, the conservative penalty's batch
+  Matrix wide_input_;    // (obs + act) x (B + N), a regularizer's batch
   Matrix q_next_;        // K x B; with a subset and no disagreement, only the subset's rows are fresh
   Matrix q_subset_;
   Matrix q_actor_;       // critics x B: Q_k(s, π(s)) of the actor's critics

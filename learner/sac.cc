@@ -27,6 +27,7 @@ Sac::Sac(int obs_dim, ActionBox box, SacConfig config, uint64_t seed)
   if (!(config_.initial_alpha > 0)) throw std::invalid_argument("sac: --initial-alpha must be positive");
   if (config_.cql.weight > 0.0f && config_.cql.samples < 1)
     throw std::invalid_argument("sac: the conservative penalty needs --cql-samples > 0");
+  proposals_.weight = config_.cql.weight;
   if (config_.target_entropy == 0.0f) config_.target_entropy = -static_cast<float>(box_.dim());
   actor_.init_default(rng_);
   actor_.set_thread_pool(&pool_);
@@ -46,14 +47,14 @@ void random_subset(int m, Rng& rng, std::vector<int>* pool, std::vector<int>* ou
 void Sac::propose(const TransitionBatch& batch) {
   const int n = config_.cql.samples;
   const Eigen::Index b = batch.size();
-  start_proposals(box_, rng_, n, b, &proposals_);
+  start_proposals(box_, rng_, batch.obs, n, &proposals_);
   for (int group = 1; group <= 2; ++group) {
     // n draws per state in one pass: the head's output repeated n times, draw-major like the proposals.
     const Matrix& out = actor_.forward(group == 1 ? batch.obs : batch.next_obs);
     repeated_out_.resize(out.rows(), n * b);
     for (int draw = 0; draw < n; ++draw) repeated_out_.middleCols(draw * b, b) = out;
     sample_tanh_gaussian(repeated_out_, box_, rng_, &proposal_draw_);
-    proposals_.action.middleCols(group * n * b, n * b) = proposal_draw_.action;
+    proposals_.actions.middleCols(group * n * b, n * b) = proposal_draw_.action;
     proposals_.log_density.middleCols(group * n * b, n * b) = proposal_draw_.log_prob;
   }
 }
@@ -78,8 +79,8 @@ UpdateStats Sac::update(const TransitionBatch& batch) {
   bootstrap_target(batch.reward, batch.terminated, next_value_, config_.gamma, target_);
   const bool conservative = config_.cql.weight > 0.0f;
   if (conservative) propose(batch);
-  stats.critic_loss = critics_.regress(batch.obs, batch.action, target_, &stats.q_mean,
-                                       conservative ? &proposals_ : nullptr, config_.cql.weight);
+  stats.critic_loss =
+      critics_.regress(batch.obs, batch.action, target_, &stats.q_mean, conservative ? &proposals_ : nullptr);
   critics_.update_targets(config_.tau);
 
   ++updates_;

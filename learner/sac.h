@@ -13,6 +13,7 @@
 #include "common/nn/adam.h"
 #include "common/rng.h"
 #include "learner/agent.h"
+#include "learner/conservative_penalty.h"
 #include "learner/critic_ensemble.h"
 #include "learner/tanh_gaussian.h"
 
@@ -75,7 +76,7 @@ class Sac final : public Agent {
   // Workspace, sized once per batch size.
   TanhGaussianDraw draw_, proposal_draw_;
   Matrix next_value_, target_, grad_action_, grad_log_prob_, grad_out_, bc_diff_, repeated_out_;
-  CqlProposals proposals_;
+  ConservativePenalty proposals_;
 };
 
 }  // namespace es

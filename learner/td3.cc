@@ -20,6 +20,7 @@ Td3::Td3(int obs_dim, ActionBox box, Td3Config config, uint64_t seed)
   if (config_.cql.weight > 0.0f && !(config_.policy_noise > 0.0f && config_.cql.samples > 0))
     throw std::invalid_argument("td3: the conservative penalty needs --policy-noise > 0 and --cql-samples > 0");
   proposal_sigma_ = box_.half_range * config_.policy_noise;
+  proposals_.weight = config_.cql.weight;
   actor_.init_default(rng_);
   actor_target_.params() = actor_.params();
   actor_.set_thread_pool(&pool_);
@@ -33,7 +34,7 @@ void Td3::to_box(const Matrix& pre, Matrix* action) const {
 void Td3::propose(const TransitionBatch& batch) {
   const int n = config_.cql.samples;
   const Eigen::Index b = batch.size();
-  start_proposals(box_, rng_, n, b, &proposals_);
+  start_proposals(box_, rng_, batch.obs, n, &proposals_);
   to_box(actor_.forward(batch.obs), &action_);
   gaussian_proposals(action_, proposal_sigma_, box_, rng_, n, n * b, &proposals_);
   to_box(actor_.forward(batch.next_obs), &action_);
@@ -56,8 +57,8 @@ UpdateStats Td3::update(const TransitionBatch& batch) {
   bootstrap_target(batch.reward, batch.terminated, next_value_, config_.gamma, target_);
   const bool conservative = config_.cql.weight > 0.0f;
   if (conservative) propose(batch);
-  stats.critic_loss = critics_.regress(batch.obs, batch.action, target_, &stats.q_mean,
-                                       conservative ? &proposals_ : nullptr, config_.cql.weight);
+  stats.critic_loss =
+      critics_.regress(batch.obs, batch.action, target_, &stats.q_mean, conservative ? &proposals_ : nullptr);
 
   // Delayed actor: ascend mean_k Q_k(s, π(s)), then move every target network.
   if (++updates_ % config_.policy_delay != 0) return stats;

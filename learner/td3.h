@@ -13,6 +13,7 @@
 #include "common/nn/adam.h"
 #include "common/rng.h"
 #include "learner/agent.h"
+#include "learner/conservative_penalty.h"
 #include "learner/critic_ensemble.h"
 
 namespace es {
@@ -66,7 +67,7 @@ class Td3 final : public Agent {
   // Workspace, sized once per batch size.
   Matrix action_, next_value_, target_, grad_action_, bc_diff_;
   Vector grad_scale_, proposal_sigma_;
-  CqlProposals proposals_;
+  ConservativePenalty proposals_;
 };
 
 }  // namespace es

@@ -82,18 +82,20 @@ ActionBox box_of(std::vector<double> lo, std::vector<double> hi) { return Action
 
 TEST(ConservativePenalty, UniformProposalsFillTheBoxWithItsDensity) {
   const ActionBox box = box_of({-1, 0}, {1, 4});
-  CqlProposals p{Matrix::Constant(2, 4000, 9), Matrix::Constant(1, 4000, 9)};
+  ConservativePenalty p;
+  p.actions = Matrix::Constant(2, 4000, 9);
+  p.log_density = Matrix::Constant(1, 4000, 9);
   Rng rng(1);
   uniform_proposals(box, rng, 1000, 3000, &p);
-  EXPECT_EQ(p.action(0, 999), 9.0f) << "a column outside the range was written";
+  EXPECT_EQ(p.actions(0, 999), 9.0f) << "a column outside the range was written";
   double mean1 = 0.0;
   for (Eigen::Index c = 1000; c < 4000; ++c) {
-    ASSERT_GE(p.action(0, c), -1.0f);
-    ASSERT_LE(p.action(0, c), 1.0f);
-    ASSERT_GE(p.action(1, c), 0.0f);
-    ASSERT_LE(p.action(1, c), 4.0f);
+    ASSERT_GE(p.actions(0, c), -1.0f);
+    ASSERT_LE(p.actions(0, c), 1.0f);
+    ASSERT_GE(p.actions(1, c), 0.0f);
+    ASSERT_LE(p.actions(1, c), 4.0f);
     EXPECT_FLOAT_EQ(p.log_density(0, c), -std::log(8.0f));  // 1 / (2 · 4)
-    mean1 += p.action(1, c) / 3000.0;
+    mean1 += p.actions(1, c) / 3000.0;
   }
   EXPECT_NEAR(mean1, 2.0, 0.1);
 }
@@ -106,23 +108,25 @@ TEST(ConservativePenalty, GaussianProposalsAreDrawsAroundTheMeanWithTheirDensity
   Vector sigma(2);
   sigma << 0.2f, 0.4f;
   const int n = 2000;
-  CqlProposals p{Matrix::Zero(2, n * 3), Matrix::Zero(1, n * 3)};
+  ConservativePenalty p;
+  p.actions = Matrix::Zero(2, n * 3);
+  p.log_density = Matrix::Zero(1, n * 3);
   Rng rng(2);
   gaussian_proposals(mean, sigma, box, rng, n, 0, &p);
   double m0 = 0, v0 = 0;  // state 0, dimension 0, over its n draws (columns draw·3 + 0)
-  for (int d = 0; d < n; ++d) m0 += p.action(0, d * 3) / n;
-  for (int d = 0; d < n; ++d) v0 += std::pow(p.action(0, d * 3) - m0, 2) / n;
+  for (int d = 0; d < n; ++d) m0 += p.actions(0, d * 3) / n;
+  for (int d = 0; d < n; ++d) v0 += std::pow(p.actions(0, d * 3) - m0, 2) / n;
   EXPECT_NEAR(m0, 0.5, 0.02);
   EXPECT_NEAR(std::sqrt(v0), 0.2, 0.01);
   int clipped = 0;
   for (int d = 0; d < n; ++d) {
     const Eigen::Index c = d * 3 + 2;  // state 2 sits 0.1 under dimension 1's face at 1
-    clipped += p.action(1, c) == 1.0f;
-    ASSERT_LE(p.action(1, c), 1.0f);
-    if (p.action(1, c) == 1.0f) continue;
+    clipped += p.actions(1, c) == 1.0f;
+    ASSERT_LE(p.actions(1, c), 1.0f);
+    if (p.actions(1, c) == 1.0f) continue;
     double expected = 0;  // the Gaussian's log-density at the unclipped draw
     for (int i = 0; i < 2; ++i) {
-      const double z = (p.action(i, c) - mean(i, 2)) / sigma[i];
+      const double z = (p.actions(i, c) - mean(i, 2)) / sigma[i];
       expected += -0.5 * z * z - std::log(sigma[i]) - 0.5 * std::log(2 * M_PI);
     }
     EXPECT_NEAR(p.log_density(0, c), expected, 1e-3);

@@ -8,6 +8,7 @@
 
 #include "common/nn/thread_pool.h"
 #include "common/rng.h"
+#include "learner/conservative_penalty.h"
 
 namespace es {
 namespace {
@@ -126,8 +127,8 @@ Eigen::MatrixXd forward_double(const nn::MlpSpec& spec, const Vector& theta, Eig
 // Critic `spec` at parameters theta: MSE(Q(s, a), y) + w · mean_j [log Σ_n exp(Q(s_j, a_nj) − log μ_nj) − Q(s_j, a_j)],
 // in double, from forward passes alone.
 double conservative_loss(const nn::MlpSpec& spec, const Vector& theta, const Matrix& obs, const Matrix& action,
-                         const Matrix& y, const CqlProposals& p, double weight) {
-  const Eigen::Index b = obs.cols(), s = p.action.cols() / b;
+                         const Matrix& y, const ConservativePenalty& p, double weight) {
+  const Eigen::Index b = obs.cols(), s = p.actions.cols() / b;
   Eigen::MatrixXd sa(obs.rows() + action.rows(), b);
   sa << obs.cast<double>(), action.cast<double>();
   const Eigen::MatrixXd q_data = forward_double(spec, theta, sa);
@@ -135,7 +136,7 @@ double conservative_loss(const nn::MlpSpec& spec, const Vector& theta, const Mat
   for (Eigen::Index j = 0; j < b; ++j) mse += std::pow(q_data(0, j) - y(0, j), 2) / b;
   std::vector<double> sums(static_cast<size_t>(b), 0.0);
   for (Eigen::Index n = 0; n < s; ++n) {
-    sa.bottomRows(action.rows()) = p.action.middleCols(n * b, b).cast<double>();
+    sa.bottomRows(action.rows()) = p.actions.middleCols(n * b, b).cast<double>();
     const Eigen::MatrixXd q = forward_double(spec, theta, sa);
     for (Eigen::Index j = 0; j < b; ++j) sums[j] += std::exp(q(0, j) - p.log_density(0, n * b + j));
   }
@@ -152,14 +153,18 @@ TEST(CriticEnsemble, ConservativeRegressionGradientIsTheFiniteDifferenceOfItsLos
   for (Eigen::Index i = 0; i < obs.size(); ++i) obs.data()[i] = static_cast<float>(rng.normal());
   for (Eigen::Index i = 0; i < action.size(); ++i) action.data()[i] = static_cast<float>(rng.uniform(-1, 1));
   for (Eigen::Index i = 0; i < y.size(); ++i) y.data()[i] = static_cast<float>(rng.normal());
-  CqlProposals p{Matrix(2, s * b), Matrix(1, s * b)};
-  for (Eigen::Index i = 0; i < p.action.size(); ++i) p.action.data()[i] = static_cast<float>(rng.uniform(-1, 1));
-  for (Eigen::Index i = 0; i < p.log_density.size(); ++i) p.log_density.data()[i] = static_cast<float>(rng.normal());
   const double weight = 3.0;
+  ConservativePenalty p;
+  p.weight = static_cast<float>(weight);
+  p.states = obs.replicate(1, s);
+  p.actions.resize(2, s * b);
+  p.log_density.resize(1, s * b);
+  for (Eigen::Index i = 0; i < p.actions.size(); ++i) p.actions.data()[i] = static_cast<float>(rng.uniform(-1, 1));
+  for (Eigen::Index i = 0; i < p.log_density.size(); ++i) p.log_density.data()[i] = static_cast<float>(rng.normal());
   std::vector<Vector> theta;
   for (int k = 0; k < critics.size(); ++k) theta.push_back(critics.critic(k).params());
   float q_mean = 0.0f;
-  const float loss = critics.regress(obs, action, y, &q_mean, &p, static_cast<float>(weight));
+  const float loss = critics.regress(obs, action, y, &q_mean, &p);
   double expected_loss = 0.0, expected_q = 0.0;
   for (int k = 0; k < critics.size(); ++k) {
     expected_loss += conservative_loss(critics.critic(k).spec(), theta[k], obs, action, y, p, weight);
@@ -192,24 +197,31 @@ TEST(CriticEnsemble, ConservativeRegressionGradientIsTheFiniteDifferenceOfItsLos
   }
 }
 
-TEST(CriticEnsemble, ConservativeRegressionAtWeightZeroIsThePlainOneAndRefusesPartBlocks) {
+TEST(CriticEnsemble, ConservativeRegressionAtWeightZeroIsThePlainOneAndRefusesColumnsThatDoNotFit) {
   Rng a(6), b(6);
   CriticEnsemble plain(3, 2, 2, {8}, 1e-3f, a), wide(3, 2, 2, {8}, 1e-3f, b);
   Matrix obs(3, 4), action(2, 4), y(1, 4);
   for (Eigen::Index i = 0; i < obs.size(); ++i) obs.data()[i] = static_cast<float>(a.normal());
   for (Eigen::Index i = 0; i < action.size(); ++i) action.data()[i] = static_cast<float>(a.uniform(-1, 1));
   for (Eigen::Index i = 0; i < y.size(); ++i) y.data()[i] = static_cast<float>(a.normal());
-  CqlProposals p{Matrix::Constant(2, 8, 0.5f), Matrix::Zero(1, 8)};
+  ConservativePenalty p;  // weight 0
+  p.states = obs.replicate(1, 2);
+  p.actions = Matrix::Constant(2, 8, 0.5f);
+  p.log_density = Matrix::Zero(1, 8);
   float q_plain = 0.0f, q_wide = 0.0f;
   for (int step = 0; step < 3; ++step) {
     const float l_plain = plain.regress(obs, action, y, &q_plain);
-    const float l_wide = wide.regress(obs, action, y, &q_wide, &p, 0.0f);
+    const float l_wide = wide.regress(obs, action, y, &q_wide, &p);
     EXPECT_NEAR(l_wide, l_plain, 1e-6f * std::abs(l_plain)) << "step " << step;
     EXPECT_NEAR(q_wide, q_plain, 1e-6f) << "step " << step;
   }
   for (int k = 0; k < 2; ++k) EXPECT_TRUE(wide.critic(k).params().isApprox(plain.critic(k).params(), 1e-6f));
-  CqlProposals odd{Matrix::Zero(2, 5), Matrix::Zero(1, 5)};
-  EXPECT_THROW(plain.regress(obs, action, y, &q_plain, &odd, 1.0f), std::invalid_argument) << "5 columns, batch 4";
+  ConservativePenalty odd = p;
+  odd.states = Matrix::Zero(2, 8);  // the states of another task
+  EXPECT_THROW(plain.regress(obs, action, y, &q_plain, &odd), std::invalid_argument);
+  odd.states = obs.replicate(1, 2);
+  odd.actions = Matrix::Zero(2, 7);
+  EXPECT_THROW(plain.regress(obs, action, y, &q_plain, &odd), std::invalid_argument) << "7 actions for 8 states";
 }
 
 }  // namespace
