@@ -1,6 +1,7 @@
 add_library(es_learner STATIC
   agent_factory.cc
   behavior_cloning.cc
+  behavior_vae.cc
   checkpoint.cc
   command_line.cc
   conservative_penalty.cc

@@ -9,6 +9,7 @@
 #include "common/nn/thread_pool.h"
 #include "common/rng.h"
 #include "learner/conservative_penalty.h"
+#include "tests/learner/double_mlp.h"
 
 namespace es {
 namespace {
@@ -106,24 +107,6 @@ TEST(CriticEnsemble, ActionGradientOfTheFirstNCriticsMatchesFiniteDifferences) {
   EXPECT_THROW(critics.mean_q_action_gradient(obs, action, &ignored, 5), std::invalid_argument);
 }
 
-// A ReLU critic's output at parameters theta (each layer W, out x in column-major, then b), in double: fine enough
-// for the small steps that keep a finite difference off the ReLU kinks of 30 columns x 32 units.
-Eigen::MatrixXd forward_double(const nn::MlpSpec& spec, const Vector& theta, Eigen::MatrixXd x) {
-  std::vector<int> widths = {spec.input_dim};
-  widths.insert(widths.end(), spec.hidden.begin(), spec.hidden.end());
-  widths.push_back(spec.output_dim);
-  Eigen::Index at = 0;
-  for (size_t l = 0; l + 1 < widths.size(); ++l) {
-    const int in = widths[l], out = widths[l + 1];
-    const Eigen::MatrixXd w = Eigen::Map<const Matrix>(theta.data() + at, out, in).cast<double>();
-    const Eigen::VectorXd bias = Eigen::Map<const Vector>(theta.data() + at + out * in, out).cast<double>();
-    at += out * in + out;
-    x = (w * x).colwise() + bias;
-    if (l + 2 < widths.size()) x = x.cwiseMax(0.0);
-  }
-  return x;
-}
-
 // Critic `spec` at parameters theta: MSE(Q(s, a), y) + w · mean_j [log Σ_n exp(Q(s_j, a_nj) − log μ_nj) − Q(s_j, a_j)],
 // in double, from forward passes alone.
 double conservative_loss(const nn::MlpSpec& spec, const Vector& theta, const Matrix& obs, const Matrix& action,
@@ -131,13 +114,13 @@ double conservative_loss(const nn::MlpSpec& spec, const Vector& theta, const Mat
   const Eigen::Index b = obs.cols(), s = p.actions.cols() / b;
   Eigen::MatrixXd sa(obs.rows() + action.rows(), b);
   sa << obs.cast<double>(), action.cast<double>();
-  const Eigen::MatrixXd q_data = forward_double(spec, theta, sa);
+  const Eigen::MatrixXd q_data = testing::forward_double(spec, theta, sa);
   double mse = 0.0, penalty = 0.0;
   for (Eigen::Index j = 0; j < b; ++j) mse += std::pow(q_data(0, j) - y(0, j), 2) / b;
   std::vector<double> sums(static_cast<size_t>(b), 0.0);
   for (Eigen::Index n = 0; n < s; ++n) {
     sa.bottomRows(action.rows()) = p.actions.middleCols(n * b, b).cast<double>();
-    const Eigen::MatrixXd q = forward_double(spec, theta, sa);
+    const Eigen::MatrixXd q = testing::forward_double(spec, theta, sa);
     for (Eigen::Index j = 0; j < b; ++j) sums[j] += std::exp(q(0, j) - p.log_density(0, n * b + j));
   }
   for (Eigen::Index j = 0; j < b; ++j) penalty += (std::log(sums[j]) - q_data(0, j)) / b;
