@@ -6,8 +6,9 @@
 #      SAC at about a third of expert), with --save-replay: its whole replay is the "replay" dataset (D4RL's
 #      medium-replay recipe)
 #   2. the "medium" dataset: es-collect, ROWS rows, with the SAC policy's actions sampled as D4RL's generation did
-#   3. VARIANTS: TD3+BC (td3bc-es0), ES-TD3+BC (K = 2, td3bc-es0.2) and CQL(TD3+BC) (cql) on each of DATASETS,
-#      seeds SEEDS, STEPS gradient steps each, JOBS at a time (one learner thread each)
+#   3. VARIANTS: TD3+BC (td3bc-es0), ES-TD3+BC (K = 2, td3bc-es0.2) and CQL(TD3+BC) (cql), or MCQ (mcq, not by
+#      default: the slowest), on each of DATASETS, seeds SEEDS, STEPS gradient steps each, JOBS at a time (one
+#      learner thread each)
 #   4. per dataset, the table: D4RL normalized score as TD3+BC's paper reports it (the mean of the last 10
 #      evaluations), with p-values, and the gradient-step rate
 # Settings (environment): OUT (runs/offline-hopper), DATASET, DATASETS ("medium replay"), SOURCE_STEPS (100000),
@@ -46,11 +47,13 @@ else
   fi
 fi
 file_of() { [ "$1" = given ] && echo "$DATASET" || echo "$out/hopper-$1.hdf5"; }
-# A variant is td3bc-esA (TD3+BC at ES α A) or cql (CQL(TD3+BC)). The medium set's TD3+BC runs kept their first
+# A variant is td3bc-esA (TD3+BC at ES α A), cql (CQL(TD3+BC)) or mcq (MCQ). The medium set's TD3+BC runs kept their first
 # place (OUT/td3bc-esA) from when the suite had one dataset.
-runs_of() { [ "$1" = medium ] && [ "$2" != cql ] && echo "$out/$2" || echo "$out/$1/$2"; }
-flags_of() { [ "$1" = cql ] && echo "--algo cql" || echo "--algo td3bc --es-alpha ${1#td3bc-es}"; }
-label_of() { case $1 in cql) echo "CQL(TD3+BC)" ;; td3bc-es0) echo "TD3+BC" ;; *) echo "ES-TD3+BC α=${1#td3bc-es}" ;; esac; }
+runs_of() { [ "$1" = medium ] && [ "${2#td3bc}" != "$2" ] && echo "$out/$2" || echo "$out/$1/$2"; }
+flags_of() { case $1 in cql | mcq) echo "--algo $1" ;; *) echo "--algo td3bc --es-alpha ${1#td3bc-es}" ;; esac; }
+label_of() {
+  case $1 in cql) echo "CQL(TD3+BC)" ;; mcq) echo MCQ ;; td3bc-es0) echo "TD3+BC" ;; *) echo "ES-TD3+BC α=${1#td3bc-es}" ;; esac
+}
 
 echo "== 3. $variants on $names, seeds $seeds, $steps gradient steps"
 for name in $names; do

@@ -18,8 +18,8 @@ another process holds (its lock) is running and left alone. A cell that died bef
 nothing to resume; it is moved aside to seedS.failed-N and started again.
 
 Offline (--datasets DIR): a cell is one dataset (DIR/NAME.hdf5, D4RL's file names: hopper-medium-v2, ...; its task
-is the name's first word), TD3+BC or SAC+BC at one ES α, or CQL(TD3+BC) (OUT/NAME/cql/seedS, a row of the TD3+BC
-table), one seed, in OUT/NAME/ALGO-esα/seedS (OUT defaults to runs/table2); --steps and --eval-every count gradient
+is the name's first word), TD3+BC or SAC+BC at one ES α, or CQL(TD3+BC) or MCQ (OUT/NAME/cql/seedS, a row of the
+TD3+BC table; OUT/NAME/mcq/seedS, of the SAC+BC one), one seed, in OUT/NAME/ALGO-esα/seedS (OUT defaults to runs/table2); --steps and --eval-every count gradient
 steps, and the tables give D4RL's normalized score (TD3+BC's paper reports --metric last-10). Standard library only.
 """
 import argparse
@@ -36,11 +36,11 @@ import paper_table  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 ENVS = ["HalfCheetah-v2", "Hopper-v2", "Walker2d-v2", "Ant-v2", "Humanoid-v2", "HumanoidStandup-v2"]
-ONLINE_ALGOS, OFFLINE_ALGOS = ("td3", "sac", "redq"), ("td3bc", "sacbc", "cql")
-BASELINES = ("redq", "cql")  # the compared algorithms: one cell per seed at their own settings, no ES α sweep
+ONLINE_ALGOS, OFFLINE_ALGOS = ("td3", "sac", "redq"), ("td3bc", "sacbc", "cql", "mcq")
+BASELINES = ("redq", "cql", "mcq")  # the compared algorithms: one cell per seed at their own settings, no ES α sweep
 D4RL_TASKS = {"hopper": "Hopper-v2", "halfcheetah": "HalfCheetah-v2", "walker2d": "Walker2d-v2", "ant": "Ant-v2"}
 FAMILY_NAMES = {"td3": "TD3", "sac": "SAC", "td3bc": "TD3+BC", "sacbc": "SAC+BC"}
-BASELINE_OF = {"sac": ("redq", "REDQ"), "td3bc": ("cql", "CQL(TD3+BC)")}  # family: the baseline in its table
+BASELINE_OF = {"sac": ("redq", "REDQ"), "td3bc": ("cql", "CQL(TD3+BC)"), "sacbc": ("mcq", "MCQ")}  # family: the baseline in its table
 
 
 def dataset_task(name):
@@ -211,7 +211,7 @@ def run(args):
 
 def families(args, env):
     """[(family, [(group name, its cells)])]: TD3 at each α; SAC at each α, then REDQ (offline: TD3+BC at each α, then
-    CQL(TD3+BC); SAC+BC at each α). A family's first group is its baseline (α = 0, the plain algorithm, when
+    CQL(TD3+BC); SAC+BC at each α, then MCQ). A family's first group is its baseline (α = 0, the plain algorithm, when
     --alphas holds 0)."""
     here = [c for c in cells(args) if c.env == env]
 
@@ -261,7 +261,7 @@ def main():
     grid.add_argument("--out", help="the grid's root directory (default runs/table1, offline runs/table2)")
     grid.add_argument("--envs", help="comma-separated env ids (default: the six); offline, dataset names "
                       "(default: every DIR/*.hdf5)")
-    grid.add_argument("--algos", help="of td3, sac, redq (the default); offline, of td3bc, sacbc, cql (the default)")
+    grid.add_argument("--algos", help="of td3, sac, redq (the default); offline, of td3bc, sacbc, cql, mcq (the default)")
     grid.add_argument("--alphas", default="0,0.1,0.2,0.5,1", help="ES α for TD3 and SAC; 0 is the plain algorithm")
     grid.add_argument("--seeds", default="0-4", help="A-B or a comma-separated list (default 0-4, the paper's 5)")
     grid.add_argument("--steps", type=int, default=1_000_000, help="env steps per cell (offline: gradient steps)")
@@ -298,7 +298,7 @@ def main():
     unknown = [a for a in args.algos if a not in known]
     if unknown:
         sys.exit(f"paper_grid: unknown --algos {', '.join(unknown)} ({', '.join(known)}"
-                 f"{'' if args.datasets else '; td3bc, sacbc and cql need --datasets'})")
+                 f"{'' if args.datasets else '; td3bc, sacbc, cql and mcq need --datasets'})")
     for name in args.envs if args.datasets else []:
         dataset_task(name)
         if not os.path.exists(os.path.join(args.datasets, name + ".hdf5")):

@@ -9,6 +9,7 @@ add_library(es_learner STATIC
   es_target.cc
   evaluator.cc
   offline_trainer.cc
+  ood_regression.cc
   sac.cc
   tanh_gaussian.cc
   td3.cc

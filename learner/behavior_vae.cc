@@ -59,7 +59,9 @@ float BehaviorVae::train_step_with_noise(const Eigen::Ref<const Matrix>& obs, co
   grad_decoder_out_ = ((squashed.array().colwise() * box_.half_range.array()).colwise() + box_.mid.array()) -
                       action.array();
   const float recon = grad_decoder_out_.squaredNorm() / n;
-  grad_decoder_out_.array().colwise() *= box_.half_range.array() * (2.0f / n);
+  // (The factor goes through a member: Eigen would evaluate the expression into a heap temporary.)
+  grad_scale_ = box_.half_range * (2.0f / n);
+  grad_decoder_out_.array().colwise() *= grad_scale_.array();
   const auto grad_z = decoder_.backward(grad_decoder_out_, /*want_param_grads=*/true, /*first_input_row=*/obs_dim_);
   // z = μ + σε: dL/dμ = dL/dz + μ/B; dL/dlog σ = (dL/dz ⊙ σε + (σ² − 1)/B), zero outside the clamp.
   grad_encoder_out_.resize(2 * latent_, b);

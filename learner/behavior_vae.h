@@ -48,6 +48,7 @@ class BehaviorVae {
   nn::Adam encoder_opt_, decoder_opt_;
   // Workspace, sized once per batch size.
   Matrix encoder_input_, decoder_input_, noise_, mean_, std_, clamped_, grad_decoder_out_, grad_encoder_out_;
+  Vector grad_scale_;
 };
 
 }  // namespace es

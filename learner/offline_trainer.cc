@@ -54,7 +54,7 @@ OfflineTrainer::Data OfflineTrainer::load_data(const TrainConfig& config, const 
     throw std::runtime_error("dataset " + config.dataset + ": " + std::to_string(t.size()) +
                              " transitions, fewer than one --batch-size of " + std::to_string(config.batch_size));
   Data data{.transitions = RingBuffer(spec.obs_dim, spec.act_dim, t.size()), .normalizer = {}, .crc = crc_of(t)};
-  if (learns_from_data(config.algo)) {
+  if (normalizes_states(config.algo)) {
     data.normalizer = dataset::StateNormalizer::fit(t.obs);
     data.normalizer->apply(t.obs);
     data.normalizer->apply(t.next_obs);
@@ -102,9 +102,10 @@ void OfflineTrainer::evaluate_now() {
 }
 
 void OfflineTrainer::run(const std::atomic<bool>& stop) {
-  log_->info("training {} offline with {} (K={}, es-alpha={}, bc-alpha={}, cql-weight={}) for {} gradient steps in {}",
+  log_->info("training {} offline with {} (K={}, es-alpha={}, bc-alpha={}, cql-weight={}, mcq-lambda={}) for {} "
+             "gradient steps in {}",
              config_.env, config_.algo, config_.td3.critics, config_.td3.es.alpha, config_.td3.bc_alpha,
-             config_.td3.cql.weight, config_.steps, run_.root().string());
+             config_.td3.cql.weight, config_.sac.mcq.lambda, config_.steps, run_.root().string());
   log_->info("dataset {}: {} transitions{}", config_.dataset, data_.transitions.size(),
              data_.normalizer ? ", states normalized by their mean and std" : "");
   ProgressLine progress(config_.steps);

@@ -28,9 +28,15 @@ Sac::Sac(int obs_dim, ActionBox box, SacConfig config, uint64_t seed)
   if (config_.cql.weight > 0.0f && config_.cql.samples < 1)
     throw std::invalid_argument("sac: the conservative penalty needs --cql-samples > 0");
   proposals_.weight = config_.cql.weight;
+  if (!(config_.mcq.lambda > 0.0f && config_.mcq.lambda <= 1.0f) || config_.mcq.samples < 1)
+    throw std::invalid_argument("sac: MCQ needs --mcq-lambda in (0, 1] and --mcq-samples > 0");
+  if (config_.mcq.lambda < 1.0f && config_.cql.weight > 0.0f)
+    throw std::invalid_argument("sac: CQL's penalty and MCQ's regression are two regularizers: give one");
+  ood_.lambda = config_.mcq.lambda;
   if (config_.target_entropy == 0.0f) config_.target_entropy = -static_cast<float>(box_.dim());
   actor_.init_default(rng_);
   actor_.set_thread_pool(&pool_);
+  if (config_.mcq.lambda < 1.0f) vae_.emplace(obs_dim, box_, config_.vae, rng_, &pool_);
 }
 
 void random_subset(int m, Rng& rng, std::vector<int>* pool, std::vector<int>* out) {
@@ -44,18 +50,41 @@ void random_subset(int m, Rng& rng, std::vector<int>* pool, std::vector<int>* ou
   }
 }
 
+void Sac::draw_policy_actions(const Eigen::Ref<const Matrix>& obs, int n, Eigen::Index first, Matrix* actions,
+                              Matrix* log_prob) {
+  // n draws per state in one pass: the head's output repeated n times, draw-major.
+  const Eigen::Index b = obs.cols();
+  const Matrix& out = actor_.forward(obs);
+  repeated_out_.resize(out.rows(), n * b);
+  for (int draw = 0; draw < n; ++draw) repeated_out_.middleCols(draw * b, b) = out;
+  sample_tanh_gaussian(repeated_out_, box_, rng_, &proposal_draw_);
+  actions->middleCols(first, n * b) = proposal_draw_.action;
+  if (log_prob != nullptr) log_prob->middleCols(first, n * b) = proposal_draw_.log_prob;
+}
+
 void Sac::propose(const TransitionBatch& batch) {
   const int n = config_.cql.samples;
   const Eigen::Index b = batch.size();
   start_proposals(box_, rng_, batch.obs, n, &proposals_);
-  for (int group = 1; group <= 2; ++group) {
-    // n draws per state in one pass: the head's output repeated n times, draw-major like the proposals.
-    const Matrix& out = actor_.forward(group == 1 ? batch.obs : batch.next_obs);
-    repeated_out_.resize(out.rows(), n * b);
-    for (int draw = 0; draw < n; ++draw) repeated_out_.middleCols(draw * b, b) = out;
-    sample_tanh_gaussian(repeated_out_, box_, rng_, &proposal_draw_);
-    proposals_.actions.middleCols(group * n * b, n * b) = proposal_draw_.action;
-    proposals_.log_density.middleCols(group * n * b, n * b) = proposal_draw_.log_prob;
+  draw_policy_actions(batch.obs, n, n * b, &proposals_.actions, &proposals_.log_density);
+  draw_policy_actions(batch.next_obs, n, 2 * n * b, &proposals_.actions, &proposals_.log_density);
+}
+
+void Sac::pseudo_label(const TransitionBatch& batch) {
+  const int n = config_.mcq.samples;
+  const Eigen::Index b = batch.size();
+  ood_.states.resize(batch.obs.rows(), 2 * n * b);  // no-op at a fixed batch size
+  ood_.actions.resize(box_.dim(), 2 * n * b);
+  ood_.targets.resize(1, 2 * n * b);
+  for (int group = 0; group < 2; ++group) {
+    const auto& states = group == 0 ? batch.obs : batch.next_obs;
+    const Eigen::Index first = group * n * b;
+    for (int draw = 0; draw < n; ++draw) ood_.states.middleCols(first + draw * b, b) = states;
+    draw_policy_actions(states, n, first, &ood_.actions, nullptr);
+    vae_->sample(states, n, rng_, &behaviour_actions_);
+    critics_.values(ood_.states.middleCols(first, n * b), behaviour_actions_, b, &behaviour_q_);
+    pseudo_targets(behaviour_q_, n, &state_targets_);
+    for (int draw = 0; draw < n; ++draw) ood_.targets.middleCols(first + draw * b, b) = state_targets_;
   }
 }
 
@@ -77,10 +106,17 @@ UpdateStats Sac::update(const TransitionBatch& batch) {
   next_value_ -= alpha * draw_.log_prob;
   target_.resize(1, b);
   bootstrap_target(batch.reward, batch.terminated, next_value_, config_.gamma, target_);
-  const bool conservative = config_.cql.weight > 0.0f;
-  if (conservative) propose(batch);
-  stats.critic_loss =
-      critics_.regress(batch.obs, batch.action, target_, &stats.q_mean, conservative ? &proposals_ : nullptr);
+  const CriticRegularizer* reg = nullptr;
+  if (config_.cql.weight > 0.0f) {
+    propose(batch);
+    reg = &proposals_;
+  }
+  if (vae_) {
+    vae_->train_step(batch.obs, batch.action, rng_);
+    pseudo_label(batch);
+    reg = &ood_;
+  }
+  stats.critic_loss = critics_.regress(batch.obs, batch.action, target_, &stats.q_mean, reg);
   critics_.update_targets(config_.tau);
 
   ++updates_;
@@ -116,6 +152,7 @@ void Sac::save(BinaryWriter& w) const {
   critics_.save(w);
   w.pod<float>(log_alpha_[0]);
   alpha_opt_.save(w.stream());
+  if (vae_) vae_->save(w);
 }
 
 void Sac::load(BinaryReader& r) {
@@ -126,6 +163,7 @@ void Sac::load(BinaryReader& r) {
   critics_.load(r);
   log_alpha_[0] = r.pod<float>("log alpha");
   alpha_opt_.load(r.stream());
+  if (vae_) vae_->load(r);
 }
 
 }  // namespace es

@@ -5,8 +5,11 @@
 // entropy. REDQ = 10 critics, the target minimum over a random subset of 2, 20 updates per env step, one actor
 // update per env step, no ES penalty. With cql.weight > 0 every critic also carries CQL(H)'s conservative penalty
 // (Kumar et al.'s CQL with bc_alpha 0): its proposals are uniform over the box, a ~ π(·|s) and a ~ π(·|s') with
-// their log-probabilities, all evaluated at s, as CQL's reference code does.
+// their log-probabilities, all evaluated at s, as CQL's reference code does. With mcq.lambda < 1 it is MCQ
+// (ood_regression.h): a behaviour model (behavior_vae.h) trains alongside, and every critic also regresses the
+// policy's actions at s and s' to the behaviour's best value there.
 
+#include <optional>
 #include <vector>
 
 #include "common/action_box.h"
@@ -14,7 +17,9 @@
 #include "common/rng.h"
 #include "learner/agent.h"
 #include "learner/conservative_penalty.h"
+#include "learner/behavior_vae.h"
 #include "learner/critic_ensemble.h"
+#include "learner/ood_regression.h"
 #include "learner/tanh_gaussian.h"
 
 namespace es {
@@ -34,6 +39,8 @@ struct SacConfig {
   int policy_delay = 1;         // critic updates per actor (and α) update; REDQ: its UTD, 20
   float bc_alpha = 0.0f;        // SAC+BC: TD3+BC's cloning term on the sampled action (behavior_cloning.h); 0: none
   CqlConfig cql;                // conservative penalty on the critics; weight 0 = none
+  McqConfig mcq;                // MCQ's OOD regression; λ 1 = none
+  BehaviorVaeConfig vae;        // MCQ's behaviour model
   EsConfig es;
   int threads = 1;              // learner threads (critics and layer products are shared); any count, same bits
 };
@@ -61,6 +68,12 @@ class Sac final : public Agent {
  private:
   // CQL's proposals for this batch into proposals_: uniform, then drawn from π(·|s), then from π(·|s').
   void propose(const TransitionBatch& batch);
+  // n draws of π(·|s) per state of obs (obs x B) into columns [first, first + n·B) of *actions, draw-major; their
+  // log-probabilities into *log_prob's same columns when given.
+  void draw_policy_actions(const Eigen::Ref<const Matrix>& obs, int n, Eigen::Index first, Matrix* actions,
+                           Matrix* log_prob);
+  // MCQ's OOD columns and pseudo-targets for this batch into ood_ (the behaviour model has taken its step).
+  void pseudo_label(const TransitionBatch& batch);
 
   ActionBox box_;
   SacConfig config_;
@@ -72,11 +85,14 @@ class Sac final : public Agent {
   CriticEnsemble critics_;
   Vector log_alpha_, grad_log_alpha_;  // 1 entry; Vectors so Adam steps them like any parameter
   nn::Adam alpha_opt_;
+  std::optional<BehaviorVae> vae_;  // MCQ only
   std::vector<int> subset_pool_, subset_;
   // Workspace, sized once per batch size.
   TanhGaussianDraw draw_, proposal_draw_;
   Matrix next_value_, target_, grad_action_, grad_log_prob_, grad_out_, bc_diff_, repeated_out_;
   ConservativePenalty proposals_;
+  OodRegression ood_;
+  Matrix behaviour_actions_, behaviour_q_, state_targets_;
 };
 
 }  // namespace es

@@ -8,8 +8,8 @@ namespace es {
 void add_train_flags(CLI::App& app, TrainConfig& c) {
   app.set_config("--config", "", "Read flags from a TOML file (e.g. a run's config.toml); command-line flags win");
   app.add_option("--env", c.env, "Environment id (Hopper-v2, ...)")->capture_default_str();
-  app.add_option("--algo", c.algo, "Algorithm: td3, sac, redq; offline (with --dataset): td3bc, sacbc, cql")
-      ->capture_default_str()->check(CLI::IsMember({"td3", "sac", "redq", "td3bc", "sacbc", "cql"}));
+  app.add_option("--algo", c.algo, "Algorithm: td3, sac, redq; offline (with --dataset): td3bc, sacbc, cql, mcq")
+      ->capture_default_str()->check(CLI::IsMember({"td3", "sac", "redq", "td3bc", "sacbc", "cql", "mcq"}));
   app.add_option("--model-dir", c.model_dir, "Directory of MJCF models (default: $ES_MODEL_DIR or built-in)");
   app.add_flag("--contact-forces", c.contact_forces, "Compute cfrc_ext (MuJoCo-1.50-era v2); off = mujoco-py 2.x");
   app.add_option("--steps", c.steps, "Total env steps (with --dataset: gradient steps)")->capture_default_str();
@@ -44,7 +44,8 @@ void add_train_flags(CLI::App& app, TrainConfig& c) {
   app.add_flag("--es-population-std", c.es_population_std, "Divide the ensemble variance by K instead of K-1");
   app.add_option("--threads", c.td3.threads,
                  "Learner threads sharing each update (any count trains the same bits)")->capture_default_str();
-  app.add_option("--hidden", c.td3.hidden, "Hidden layer widths of actor and critics")->capture_default_str()->delimiter(',');
+  app.add_option("--hidden", c.td3.hidden, "Hidden layer widths of actor and critics; 0: 256,256, mcq 400,400,400")
+      ->capture_default_str()->delimiter(',');
   app.add_option("--actor-lr", c.td3.actor_lr, "Actor Adam learning rate")->capture_default_str();
   app.add_option("--critic-lr", c.td3.critic_lr, "Critic Adam learning rate")->capture_default_str();
   app.add_option("--gamma", c.td3.gamma, "Discount")->capture_default_str()->check(CLI::Range(0.0, 1.0));
@@ -63,6 +64,12 @@ void add_train_flags(CLI::App& app, TrainConfig& c) {
   app.add_option("--cql-samples", c.td3.cql.samples,
                  "Proposals of each kind per state for the penalty (uniform, policy at s, policy at s')")
       ->capture_default_str();
+  app.add_option("--mcq-lambda", c.sac.mcq.lambda,
+                 "MCQ's lambda: the critics' data regression weighs lambda, the policy's actions' regression to the "
+                 "behaviour's best value 1 - lambda; -1: mcq 0.7, others 1 (none)")->capture_default_str();
+  app.add_option("--mcq-samples", c.sac.mcq.samples, "MCQ: policy and behaviour actions per state")->capture_default_str();
+  app.add_option("--vae-hidden", c.sac.vae.hidden, "MCQ: hidden widths of the behaviour model's encoder and decoder")
+      ->capture_default_str()->delimiter(',');
   app.add_option("--policy-delay", c.td3.policy_delay, "Critic updates per actor update; 0: td3 2, sac 1, redq 20")->capture_default_str();
   app.add_option("--target-subset", c.sac.target_subset,
                  "sac/redq: critics in the target minimum, 0 = all; -1: sac 0, redq 2")->capture_default_str();
@@ -83,6 +90,8 @@ struct AlgoDefaults {
   float es_alpha;
   float bc_alpha = 0.0f;
   float cql_weight = 0.0f;
+  float mcq_lambda = 1.0f;
+  std::vector<int> hidden = {256, 256};
 };
 
 AlgoDefaults algo_defaults(const std::string& algo) {
@@ -99,7 +108,10 @@ AlgoDefaults algo_defaults(const std::string& algo) {
   // CQL(TD3+BC): TD3+BC whose critics carry CQL's penalty (weight 5, CQL's Gym setting) in place of ES's.
   if (algo == "cql") return {.critics = 2, .policy_delay = 2, .updates_per_step = 1, .start_steps = 0,
                              .target_subset = 0, .es_alpha = 0.0f, .bc_alpha = 2.5f, .cql_weight = 5.0f};
-  throw std::invalid_argument("--algo " + algo + ": unknown algorithm (known: td3, sac, redq, td3bc, sacbc, cql)");
+  // MCQ as its authors' code runs it: SAC with 400-400-400 networks, λ 0.7, no ES, no cloning.
+  if (algo == "mcq") return {.critics = 2, .policy_delay = 1, .updates_per_step = 1, .start_steps = 0,
+                             .target_subset = 0, .es_alpha = 0.0f, .mcq_lambda = 0.7f, .hidden = {400, 400, 400}};
+  throw std::invalid_argument("--algo " + algo + ": unknown algorithm (known: td3, sac, redq, td3bc, sacbc, cql, mcq)");
 }
 
 }  // namespace
@@ -141,6 +153,15 @@ void finalize(TrainConfig& c) {
   require(c.td3.cql.weight == 0 || learns_from_data(c.algo),
           "--cql-weight is an offline regularizer: it applies to td3bc, sacbc and cql");
   require(c.td3.cql.samples >= 1 && c.td3.cql.samples <= 100, "--cql-samples must be between 1 and 100");
+  if (c.sac.mcq.lambda == -1.0f) c.sac.mcq.lambda = d.mcq_lambda;
+  require(c.sac.mcq.lambda > 0 && c.sac.mcq.lambda <= 1, "--mcq-lambda must be in (0, 1]");
+  const bool mcq = c.sac.mcq.lambda < 1;
+  require(!mcq || c.algo == "mcq" || c.algo == "sacbc", "--mcq-lambda applies to mcq and sacbc (SAC-based, offline)");
+  require(!mcq || c.td3.cql.weight == 0, "--mcq-lambda and --cql-weight are two regularizers: give one");
+  require(c.sac.mcq.samples >= 1 && c.sac.mcq.samples <= 100, "--mcq-samples must be between 1 and 100");
+  for (int h : c.sac.vae.hidden)
+    if (h <= 0) throw std::invalid_argument("--vae-hidden: layer widths must be positive");
+  if (c.td3.hidden == std::vector<int>{0}) c.td3.hidden = d.hidden;
   require(!learns_from_data(c.algo) || !c.dataset.empty(),
           "--algo " + c.algo + " learns offline: give it --dataset FILE");
   require(c.exploration.start_steps >= 0, "--start-steps must be non-negative");
@@ -163,7 +184,8 @@ void finalize(TrainConfig& c) {
   c.td3.es.sample_std = !c.es_population_std;
 }
 
-bool learns_from_data(const std::string& algo) { return algo == "td3bc" || algo == "sacbc" || algo == "cql"; }
+bool learns_from_data(const std::string& algo) { return normalizes_states(algo) || algo == "mcq"; }
+bool normalizes_states(const std::string& algo) { return algo == "td3bc" || algo == "sacbc" || algo == "cql"; }
 
 env::EnvOptions env_options(const TrainConfig& c) {
   return {.model_dir = c.model_dir, .contact_forces = c.contact_forces};

@@ -38,9 +38,10 @@ struct TrainConfig {
   // TD3's config also holds what every algorithm shares (critics, hidden, learning rates, γ, τ, ES, delay, threads).
   // Two learner threads by default: the update is most of a run's time, the machines this targets have two cores,
   // and any thread count trains the same bits.
-  Td3Config td3{.critics = 0, .policy_delay = 0, .bc_alpha = -1.0f, .cql = {.weight = -1.0f}, .es = {.alpha = -1.0f},
-                .threads = 2};
-  SacConfig sac{.target_subset = -1};  // its own fields only: α, target entropy, target subset
+  Td3Config td3{.critics = 0, .hidden = {0}, .policy_delay = 0, .bc_alpha = -1.0f, .cql = {.weight = -1.0f},
+                .es = {.alpha = -1.0f}, .threads = 2};
+  // Its own fields only: α, target entropy, target subset, MCQ's.
+  SacConfig sac{.target_subset = -1, .mcq = {.lambda = -1.0f}};
   std::string es_std = "per-sample";
   bool es_population_std = false;
 };
@@ -49,8 +50,10 @@ struct TrainConfig {
 void add_train_flags(CLI::App& app, TrainConfig& config);
 // Checks cross-field constraints and fills derived fields; throws std::invalid_argument naming the flag.
 void finalize(TrainConfig& config);
-// The offline algorithms (TD3+BC, SAC+BC, CQL(TD3+BC)): they need --dataset and train on states normalized by its statistics.
+// The offline algorithms (TD3+BC, SAC+BC, CQL(TD3+BC), MCQ): they need --dataset.
 bool learns_from_data(const std::string& algo);
+// Those that train on states normalized by the dataset's statistics, as TD3+BC does (MCQ's reference does not).
+bool normalizes_states(const std::string& algo);
 // The options every env of the run is made with.
 env::EnvOptions env_options(const TrainConfig& config);
 

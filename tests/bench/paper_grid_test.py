@@ -131,7 +131,7 @@ class PaperGrid(unittest.TestCase):
         p = grid("status", "--envs", "pen-human-v1", check=False)
         self.assertIn("cannot tell the task of dataset 'pen-human-v1'", p.stderr)
         p = grid("status", "--algos", "redq", check=False)
-        self.assertIn("unknown --algos redq (td3bc, sacbc, cql)", p.stderr)
+        self.assertIn("unknown --algos redq (td3bc, sacbc, cql, mcq)", p.stderr)
 
     def test_refuses_steps_off_the_evaluation_grid(self):
         p = self.grid("status", steps=1500, check=False)

@@ -62,13 +62,26 @@ timeout 120 "$train" "${offline[@]/td3bc/sacbc}" --steps 400 --run-dir "$tmp/sac
 # CQL(TD3+BC): TD3+BC (ES off) whose critics carry CQL's penalty, weight 5; it is in their loss, which so differs.
 timeout 120 "$train" "${offline[@]/td3bc/cql}" --steps 400 --run-dir "$tmp/cql" >/dev/null 2>&1 ||
   fail_check "cql run failed"
-grep -q "with cql (K=2, es-alpha=0, bc-alpha=2.5, cql-weight=5)" "$tmp/cql/log.txt" || fail_check "cql's defaults: $(grep training "$tmp/cql/log.txt")"
+grep -q "with cql (K=2, es-alpha=0, bc-alpha=2.5, cql-weight=5, mcq-lambda=1)" "$tmp/cql/log.txt" || fail_check "cql's defaults: $(grep training "$tmp/cql/log.txt")"
 [ "$(wc -l <"$tmp/cql/eval.csv")" -eq 3 ] || fail_check "cql's eval.csv: $(cat "$tmp/cql/eval.csv")"
 timeout 120 "$train" "${offline[@]}" --es-alpha 0 --steps 400 --run-dir "$tmp/td3bc0" >/dev/null 2>&1 ||
   fail_check "td3bc (es-alpha 0) run failed"
 cmp -s <(cut -d, -f4 "$tmp/cql/train.csv") <(cut -d, -f4 "$tmp/td3bc0/train.csv") &&
   fail_check "cql's critic losses are td3bc's: no penalty"
+# MCQ: SAC whose critics also regress the policy's actions to a behaviour model's best value; raw states, as its
+# reference trains on.
+timeout 120 "$train" "${offline[@]/td3bc/mcq}" --vae-hidden 32,32 --steps 400 --run-dir "$tmp/mcq" >/dev/null 2>&1 ||
+  fail_check "mcq run failed"
+grep -q "with mcq (K=2, es-alpha=0, bc-alpha=0, cql-weight=0, mcq-lambda=0.7)" "$tmp/mcq/log.txt" ||
+  fail_check "mcq's defaults: $(grep training "$tmp/mcq/log.txt")"
+grep -q "states normalized" "$tmp/mcq/log.txt" && fail_check "mcq normalized the states"
+[ "$(wc -l <"$tmp/mcq/eval.csv")" -eq 3 ] || fail_check "mcq's eval.csv: $(cat "$tmp/mcq/eval.csv")"
+timeout 120 "$train" --resume "$tmp/mcq" --steps 600 >/dev/null 2>&1 || fail_check "mcq's resume failed"
 program=$train
+expect_error "--mcq-lambda applies to mcq and sacbc" --algo td3bc --mcq-lambda 0.5 --dataset "$tmp/random.hdf5" \
+  --run-dir "$tmp/o12"
+expect_error "two regularizers: give one" --algo mcq --cql-weight 5 --dataset "$tmp/random.hdf5" --run-dir "$tmp/o13"
+expect_error "--mcq-lambda must be in (0, 1]" --algo mcq --mcq-lambda 0 --dataset "$tmp/random.hdf5" --run-dir "$tmp/o14"
 expect_error "--cql-weight is an offline regularizer" --algo td3 --cql-weight 5 --run-dir "$tmp/o10"
 expect_error "--cql-weight must be a finite number >= 0" --algo cql --cql-weight nan --dataset "$tmp/random.hdf5" \
   --run-dir "$tmp/o11"

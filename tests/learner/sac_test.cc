@@ -186,6 +186,25 @@ TEST(Sac, SaveLoadContinuesBitForBit) { expect_save_load_continues_bit_for_bit(s
 // REDQ's target subsets after a load must be the ones the saved agent would have drawn.
 TEST(Sac, RedqSaveLoadContinuesBitForBit) { expect_save_load_continues_bit_for_bit(small(10, 2, 0.0f)); }
 
+// MCQ's behaviour model is part of the agent: a loaded one samples the same pseudo-targets.
+TEST(Sac, McqSaveLoadContinuesBitForBit) {
+  SacConfig c = small(2, 0, 0.0f);
+  c.mcq.lambda = 0.7f;
+  c.vae.hidden = {16};
+  expect_save_load_continues_bit_for_bit(c);
+}
+
+// CQL's penalty and MCQ's regression both regularize the critics; an agent takes one.
+TEST(Sac, RefusesTwoCriticRegularizersAndABadMcqLambda) {
+  SacConfig c = small(2, 0, 0.0f);
+  c.mcq.lambda = 0.7f;
+  c.cql.weight = 5.0f;
+  EXPECT_THROW(Sac(2, make_box({-1.0}, {1.0}), c, 0), std::invalid_argument);
+  c.cql.weight = 0.0f;
+  c.mcq.lambda = 0.0f;
+  EXPECT_THROW(Sac(2, make_box({-1.0}, {1.0}), c, 0), std::invalid_argument);
+}
+
 TEST(Sac, RefusesABadSubsetSize) {
   EXPECT_THROW(Sac(2, make_box({-1.0}, {1.0}), small(4, 1, 0), 0), std::invalid_argument);
   EXPECT_THROW(Sac(2, make_box({-1.0}, {1.0}), small(4, 5, 0), 0), std::invalid_argument);

@@ -224,16 +224,19 @@ TEST_F(NoAlloc, Td3Update) {
   }
 }
 
-TEST_F(NoAlloc, SacSacBcCqlAndRedqUpdate) {
+TEST_F(NoAlloc, SacSacBcCqlMcqAndRedqUpdate) {
   for (int threads : {1, 2}) {
     for (auto [critics, subset, bc_alpha, cql] : {std::tuple{2, 0, 0.0f, 0.0f}, std::tuple{5, 2, 0.0f, 0.0f},
-                                                  std::tuple{2, 0, 2.5f, 0.0f}, std::tuple{2, 0, 2.5f, 5.0f}}) {
+                                                  std::tuple{2, 0, 2.5f, 0.0f}, std::tuple{2, 0, 2.5f, 5.0f},
+                                                  std::tuple{3, 0, 0.0f, 0.0f}}) {
       SacConfig c;
       c.critics = critics;
       c.target_subset = subset;
       c.policy_delay = subset > 0 ? 2 : 1;
       c.bc_alpha = bc_alpha;  // SAC+BC
       c.cql.weight = cql;     // with CQL's penalty
+      c.mcq.lambda = critics == 3 ? 0.7f : 1.0f;  // MCQ
+      c.vae.hidden = {64, 64};
       c.threads = threads;
       Sac agent(11, unit_box(3), c, 1);
       check_updates(agent, 11, 3, ("sac, " + std::to_string(critics) + " critics, threads " + std::to_string(threads)).c_str());

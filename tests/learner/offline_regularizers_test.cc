@@ -1,13 +1,16 @@
-// CQL(H)'s conservative penalty inside the agents (TD3+BC's and SAC+BC's critics): on data that covers a narrow band
-// of actions, the penalty must leave the critics' values at the data near the rewards and push the values of the
-// actions the data never took far below theirs, where plain regression extrapolates.
+// The offline critic regularizers inside the agents, on data that covers a narrow band of actions. CQL(H)'s
+// penalty (TD3+BC's and SAC+BC's critics) must leave the critics' values at the data near the rewards and push the
+// values of the actions the data never took far below theirs, where plain regression extrapolates. MCQ's OOD
+// regression must pull the values at the policy's own actions to the behaviour's best value at their state.
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <vector>
 
+#include "common/policy.h"
 #include "common/rng.h"
 #include "learner/sac.h"
 #include "learner/td3.h"
@@ -85,6 +88,54 @@ TEST(Cql, Td3BcCriticsAreConservativeOffTheData) {
 TEST(Cql, SacBcCriticsAreConservativeOffTheData) {
   const ValueGaps plain = train<Sac>(SacConfig{}, 0.0f), cql = train<Sac>(SacConfig{}, 5.0f);
   expect_conservative(plain, cql);
+}
+
+// Mean over a grid of states of |Q̄(s, π(s)) − y'(s)|, y'(s) = min_k max Q_k(s, a) over the behaviour's band of
+// actions 0.5·s₀ ± 0.1: how far the critics' value at the agent's own action is from the behaviour's best value.
+double distance_to_behaviour_best(const Sac& agent) {
+  Policy policy(agent.policy_spec(), unit_box(1));
+  const auto p = agent.policy_params();
+  policy.set_params({p.data(), static_cast<size_t>(p.size())});
+  std::vector<double> obs(2), act(1);
+  Matrix sa(3, 1);
+  double total = 0.0;
+  for (int i = 0; i <= 16; ++i) {
+    obs = {-0.8 + 0.1 * i, 0.3};
+    policy.act(obs, act);
+    double best = 1e9, at_policy = 0.0;
+    for (int k = 0; k < agent.critics().size(); ++k) {
+      nn::Mlp q = agent.critics().critic(k);
+      double top = -1e9;
+      for (int d = -5; d <= 5; ++d) {
+        sa << static_cast<float>(obs[0]), 0.3f, static_cast<float>(0.5 * obs[0] + 0.02 * d);
+        top = std::max(top, double{q.forward(sa)(0, 0)});
+      }
+      best = std::min(best, top);
+      sa << static_cast<float>(obs[0]), 0.3f, static_cast<float>(act[0]);
+      at_policy += q.forward(sa)(0, 0) / agent.critics().size();
+    }
+    total += std::abs(at_policy - best) / 17;
+  }
+  return total;
+}
+
+TEST(Mcq, PullsTheValueAtThePolicysActionsToTheBehavioursBest) {
+  // Measured at 500 steps: 0.084 with no OOD term (λ 1), 0.028 at MCQ's 0.7, 0.006 at 0.3.
+  const auto distance = [](float lambda) {
+    SacConfig c;
+    c.hidden = {64, 64};
+    c.actor_lr = 1e-3f;
+    c.critic_lr = 1e-3f;
+    c.mcq.lambda = lambda;
+    c.vae.hidden = {64, 64};
+    Sac agent(2, unit_box(1), c, 3);
+    Rng rng(8);
+    for (int step = 0; step < 500; ++step) agent.update(narrow_bandit(rng, 64));
+    return distance_to_behaviour_best(agent);
+  };
+  const double plain = distance(1.0f), mcq = distance(0.3f);
+  EXPECT_GT(plain, 0.05) << "plain SAC's values already sat at the behaviour's best: the check would prove nothing";
+  EXPECT_LT(mcq, 0.02) << "the OOD regression did not pull the policy's values to the pseudo-targets";
 }
 
 }  // namespace
