@@ -31,6 +31,7 @@ CriticEnsemble::CriticEnsemble(int obs_dim, int act_dim, int critics, const std:
       all_(static_cast<size_t>(critics)),
       grad_q_(static_cast<size_t>(critics)),
       grad_action_(static_cast<size_t>(critics)),
+      lowest_(static_cast<size_t>(critics)),
       q_sum_(static_cast<size_t>(critics)),
       loss_(static_cast<size_t>(critics)) {
   std::iota(all_.begin(), all_.end(), 0);
@@ -179,6 +180,30 @@ float CriticEnsemble::mean_q_action_gradient(const Eigen::Ref<const Matrix>& obs
     *mean_abs_q = static_cast<float>(abs_sum / static_cast<double>(obs.cols()));
   }
   return static_cast<float>(q_sum / static_cast<double>(n * obs.cols()));
+}
+
+float CriticEnsemble::min_q_action_gradient(const Eigen::Ref<const Matrix>& obs,
+                                            const Eigen::Ref<const Matrix>& action, Matrix* grad_action) {
+  stage(obs, action);
+  const Eigen::Index b = obs.cols();
+  q_actor_.resize(size(), b);
+  for_each_critic([&](int k) { critics_[k].forward_view(state_action_); });
+  for (int k = 0; k < size(); ++k) {
+    q_actor_.row(k) = critics_[k].output();
+    lowest_[k].setZero(1, b);
+  }
+  double q_sum = 0.0;
+  for (Eigen::Index j = 0; j < b; ++j) {
+    Eigen::Index k = 0;  // the first of equal minima, as torch.min's gradient takes
+    q_sum += q_actor_.col(j).minCoeff(&k);
+    lowest_[k](0, j) = 1.0f;
+  }
+  for_each_critic([&](int k) {
+    grad_action_[k] = critics_[k].backward(lowest_[k], /*want_param_grads=*/false, /*first_input_row=*/obs_dim_);
+  });
+  grad_action->setZero(action.rows(), b);
+  for (int k = 0; k < size(); ++k) *grad_action += grad_action_[k];
+  return static_cast<float>(q_sum / static_cast<double>(b));
 }
 
 void CriticEnsemble::update_targets(float tau) {

@@ -60,6 +60,10 @@ class CriticEnsemble {
   // into *mean_abs_q (when given) the batch mean of |mean_k Q_k(s, a)|, TD3+BC's normalizer.
   float mean_q_action_gradient(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action,
                                Matrix* grad_action, int critics = 0, float* mean_abs_q = nullptr);
+  // d min_k Q_k(s, a) / da (act x B) into *grad_action, each column through its lowest critic (SAC's and MCQ's
+  // reference actors), without touching the critics' parameter gradients. Returns the batch mean of min_k Q_k(s, a).
+  float min_q_action_gradient(const Eigen::Ref<const Matrix>& obs, const Eigen::Ref<const Matrix>& action,
+                              Matrix* grad_action);
   void update_targets(float tau);
 
   void save(BinaryWriter& w) const;
@@ -95,6 +99,7 @@ class CriticEnsemble {
   // Per critic, so that critics on different threads never share a buffer.
   std::vector<Matrix> grad_q_;       // 1 x B
   std::vector<Matrix> grad_action_;  // act x B
+  std::vector<Matrix> lowest_;       // 1 x B: 1 where critic k is the lowest of the column, else 0
   std::vector<double> q_sum_;
   std::vector<float> loss_;
 };

@@ -30,6 +30,8 @@ Sac::Sac(int obs_dim, ActionBox box, SacConfig config, uint64_t seed)
   proposals_.weight = config_.cql.weight;
   if (!(config_.mcq.lambda > 0.0f && config_.mcq.lambda <= 1.0f) || config_.mcq.samples < 1)
     throw std::invalid_argument("sac: MCQ needs --mcq-lambda in (0, 1] and --mcq-samples > 0");
+  if (config_.actor_on_min && config_.bc_alpha > 0.0f)
+    throw std::invalid_argument("sac: the minimum-critic actor has no TD3+BC normalizer; it does not clone");
   if (config_.mcq.lambda < 1.0f && config_.cql.weight > 0.0f)
     throw std::invalid_argument("sac: CQL's penalty and MCQ's regression are two regularizers: give one");
   ood_.lambda = config_.mcq.lambda;
@@ -121,13 +123,15 @@ UpdateStats Sac::update(const TransitionBatch& batch) {
 
   ++updates_;
   if (!actor_step) return stats;
-  // Actor: L = mean_j [α·log π(ã_j|s_j) − λ·mean_k Q_k(s_j, ã_j)], ã reparameterized; SAC+BC (bc_alpha > 0) adds
-  // TD3+BC's cloning term on ã, λ = 1 otherwise.
+  // Actor: L = mean_j [α·log π(ã_j|s_j) − λ·mean_k Q_k(s_j, ã_j)] (min_k with actor_on_min), ã reparameterized;
+  // SAC+BC (bc_alpha > 0) adds TD3+BC's cloning term on ã, λ = 1 otherwise.
   sample_tanh_gaussian(actor_.forward(batch.obs), box_, rng_, &draw_);
   const bool bc = config_.bc_alpha > 0.0f;
   float mean_abs_q = 0.0f;
-  const float q =
-      critics_.mean_q_action_gradient(batch.obs, draw_.action, &grad_action_, 0, bc ? &mean_abs_q : nullptr);
+  const float q = config_.actor_on_min
+                      ? critics_.min_q_action_gradient(batch.obs, draw_.action, &grad_action_)
+                      : critics_.mean_q_action_gradient(batch.obs, draw_.action, &grad_action_, 0,
+                                                        bc ? &mean_abs_q : nullptr);
   const float lambda = bc_lambda(config_.bc_alpha, mean_abs_q);
   grad_action_ *= -lambda / static_cast<float>(b);
   const float bc_loss = bc ? add_bc_gradient(draw_.action, batch.action, nullptr, &bc_diff_, &grad_action_) : 0.0f;

@@ -40,6 +40,7 @@ struct SacConfig {
   float bc_alpha = 0.0f;        // SAC+BC: TD3+BC's cloning term on the sampled action (behavior_cloning.h); 0: none
   CqlConfig cql;                // conservative penalty on the critics; weight 0 = none
   McqConfig mcq;                // MCQ's OOD regression; λ 1 = none
+  bool actor_on_min = false;    // the actor ascends min_k Q_k (SAC's and MCQ's references) instead of the mean
   BehaviorVaeConfig vae;        // MCQ's behaviour model
   EsConfig es;
   int threads = 1;              // learner threads (critics and layer products are shared); any count, same bits

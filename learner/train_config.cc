@@ -92,6 +92,7 @@ struct AlgoDefaults {
   float cql_weight = 0.0f;
   float mcq_lambda = 1.0f;
   std::vector<int> hidden = {256, 256};
+  bool actor_on_min = false;
 };
 
 AlgoDefaults algo_defaults(const std::string& algo) {
@@ -108,9 +109,11 @@ AlgoDefaults algo_defaults(const std::string& algo) {
   // CQL(TD3+BC): TD3+BC whose critics carry CQL's penalty (weight 5, CQL's Gym setting) in place of ES's.
   if (algo == "cql") return {.critics = 2, .policy_delay = 2, .updates_per_step = 1, .start_steps = 0,
                              .target_subset = 0, .es_alpha = 0.0f, .bc_alpha = 2.5f, .cql_weight = 5.0f};
-  // MCQ as its authors' code runs it: SAC with 400-400-400 networks, λ 0.7, no ES, no cloning.
+  // MCQ as its authors' code runs it: SAC with 400-400-400 networks, λ 0.7, the actor on the critics' minimum, no
+  // ES, no cloning.
   if (algo == "mcq") return {.critics = 2, .policy_delay = 1, .updates_per_step = 1, .start_steps = 0,
-                             .target_subset = 0, .es_alpha = 0.0f, .mcq_lambda = 0.7f, .hidden = {400, 400, 400}};
+                             .target_subset = 0, .es_alpha = 0.0f, .mcq_lambda = 0.7f, .hidden = {400, 400, 400},
+                             .actor_on_min = true};
   throw std::invalid_argument("--algo " + algo + ": unknown algorithm (known: td3, sac, redq, td3bc, sacbc, cql, mcq)");
 }
 
@@ -162,6 +165,7 @@ void finalize(TrainConfig& c) {
   for (int h : c.sac.vae.hidden)
     if (h <= 0) throw std::invalid_argument("--vae-hidden: layer widths must be positive");
   if (c.td3.hidden == std::vector<int>{0}) c.td3.hidden = d.hidden;
+  c.sac.actor_on_min = d.actor_on_min;
   require(!learns_from_data(c.algo) || !c.dataset.empty(),
           "--algo " + c.algo + " learns offline: give it --dataset FILE");
   require(c.exploration.start_steps >= 0, "--start-steps must be non-negative");

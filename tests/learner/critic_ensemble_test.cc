@@ -107,6 +107,36 @@ TEST(CriticEnsemble, ActionGradientOfTheFirstNCriticsMatchesFiniteDifferences) {
   EXPECT_THROW(critics.mean_q_action_gradient(obs, action, &ignored, 5), std::invalid_argument);
 }
 
+TEST(CriticEnsemble, MinActionGradientGoesThroughEachColumnsLowestCritic) {
+  Rng rng(7);
+  CriticEnsemble critics(3, 2, 3, {16, 16}, 1e-3f, rng);
+  Matrix obs(3, 8), action(2, 8), sa(5, 8);
+  for (Eigen::Index i = 0; i < obs.size(); ++i) obs.data()[i] = static_cast<float>(rng.normal());
+  for (Eigen::Index i = 0; i < action.size(); ++i) action.data()[i] = static_cast<float>(rng.uniform(-1, 1));
+  const auto min_q = [&](const Matrix& a) {  // per column, in double
+    sa << obs, a;
+    Eigen::MatrixXd q(3, 8);
+    for (int k = 0; k < 3; ++k) q.row(k) = testing::forward_double(critics.critic(k).spec(),
+                                                                  critics.critic(k).params(), sa.cast<double>());
+    return Eigen::RowVectorXd(q.colwise().minCoeff());
+  };
+  Matrix grad;
+  const float value = critics.min_q_action_gradient(obs, action, &grad);
+  EXPECT_NEAR(value, min_q(action).mean(), 1e-5);
+  for (Eigen::Index i = 0; i < action.size(); ++i) {
+    Matrix up = action, down = action;
+    up.data()[i] += 1e-4f;
+    down.data()[i] -= 1e-4f;
+    const Eigen::Index j = i / 2;
+    const double fd = (min_q(up)(j) - min_q(down)(j)) / (double{up.data()[i]} - down.data()[i]);
+    EXPECT_NEAR(grad.data()[i], fd, 1e-3 + 1e-2 * std::abs(fd)) << "entry " << i;
+  }
+  // Not the mean's: the critics disagree, so the two gradients differ.
+  Matrix mean_grad;
+  critics.mean_q_action_gradient(obs, action, &mean_grad);
+  EXPECT_GT((grad - mean_grad).cwiseAbs().maxCoeff(), 1e-3);
+}
+
 // Critic `spec` at parameters theta: MSE(Q(s, a), y) + w · mean_j [log Σ_n exp(Q(s_j, a_nj) − log μ_nj) − Q(s_j, a_j)],
 // in double, from forward passes alone.
 double conservative_loss(const nn::MlpSpec& spec, const Vector& theta, const Matrix& obs, const Matrix& action,

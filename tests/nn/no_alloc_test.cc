@@ -235,7 +235,8 @@ TEST_F(NoAlloc, SacSacBcCqlMcqAndRedqUpdate) {
       c.policy_delay = subset > 0 ? 2 : 1;
       c.bc_alpha = bc_alpha;  // SAC+BC
       c.cql.weight = cql;     // with CQL's penalty
-      c.mcq.lambda = critics == 3 ? 0.7f : 1.0f;  // MCQ
+      c.mcq.lambda = critics == 3 ? 0.7f : 1.0f;  // MCQ, its actor on the critics' minimum
+      c.actor_on_min = critics == 3;
       c.vae.hidden = {64, 64};
       c.threads = threads;
       Sac agent(11, unit_box(3), c, 1);
