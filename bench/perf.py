@@ -15,7 +15,8 @@ Sections (each figure is a median of several repeats, or of several windows of o
   e2e       deploy/es-launch with 1 and 2 actors: env steps/s, updates/s, weight lag (from fleet.csv)
   train     single-process es-train on Hopper: wall time per 10k steps after the start phase (train.csv)
   offline   es-train --dataset: ES-TD3+BC gradient steps on a Hopper dataset (es-collect), projected to 1M, against
-            the ~160 min per 1M TD3+BC gradient steps on a GPU of the ES paper's Table 3
+            the ~160 min per 1M TD3+BC gradient steps on a GPU of the ES paper's Table 3; and the run time of the
+            baselines CQL(TD3+BC) and MCQ, at their defaults, projected the same way (no target: no peer)
 """
 import argparse
 import contextlib
@@ -43,11 +44,14 @@ PEER_PYTHON = "/usr/bin/python3"  # Debian's, which has python3-torch (a pyenv p
 # (≤ 15 min) is the measurement.
 PROFILES = {
     "full": {"learner_s": 0.6, "rounds": 5, "peer2_rounds": 3, "es_s": 0.1, "es_pairs": 12, "actor_s": 1.0,
-             "replay_s": 1.0, "e2e_s": 60, "train_steps": 35000, "offline_steps": 30000},
+             "replay_s": 1.0, "e2e_s": 60, "train_steps": 35000, "offline_steps": 30000,
+             "baseline_steps": {"cql": 600, "mcq": 200}},
     "quick": {"learner_s": 0.25, "rounds": 2, "peer2_rounds": 1, "es_s": 0.1, "es_pairs": 8, "actor_s": 0.3,
-              "replay_s": 0.4, "e2e_s": 10, "train_steps": 27000, "offline_steps": 6000},
+              "replay_s": 0.4, "e2e_s": 10, "train_steps": 27000, "offline_steps": 6000,
+              "baseline_steps": {"cql": 200, "mcq": 40}},
 }
 DIMS = {"Hopper": (11, 3), "Humanoid": (376, 17)}
+BASELINE_NAMES = {"cql": "CQL(TD3+BC)", "mcq": "MCQ"}
 LEARNER_CONFIGS = [("td3", 2), ("td3", 5), ("td3", 10), ("sac", 2)]
 ES_KS = (2, 10)
 ENVS = ["Hopper-v2", "HalfCheetah-v2", "Ant-v2", "Humanoid-v2"]
@@ -354,22 +358,29 @@ def train(p, tmp):
 
 
 def offline(p, tmp):
-    log(f"offline: es-collect 50k Hopper rows, es-train --dataset (ES-TD3+BC) for {p['offline_steps']} gradient steps")
+    log(f"offline: es-collect 50k Hopper rows, es-train --dataset (ES-TD3+BC) for {p['offline_steps']} gradient steps, "
+        f"then {', '.join(f'{a} for {n}' for a, n in p['baseline_steps'].items())}")
     dataset = os.path.join(tmp, "hopper-random.hdf5")
     subprocess.run([bin_path("tools/es-collect"), "--random-policy", "--env", "Hopper-v2", "--steps", "50000",
                     "--out", dataset], check=True, capture_output=True, timeout=300)
-    run_dir = os.path.join(tmp, "offline")
-    cmd = [bin_path("learner/es-train"), "--env", "Hopper-v2", "--algo", "td3bc", "--dataset", dataset,
-           "--steps", str(p["offline_steps"]), "--eval-every", "1000000", "--log-every", "1000",
-           "--checkpoint-every", "0", "--seed", "0", "--run-dir", run_dir]
-    with open(os.path.join(tmp, "offline.log"), "w") as out:
-        subprocess.run(cmd, stdout=out, stderr=subprocess.STDOUT, check=True, timeout=900)
-    rows = read_csv(os.path.join(run_dir, "train.csv"))
-    first, last = rows[0], rows[-1]  # from the end of the first window on, as in train
-    steps = float(last["updates"]) - float(first["updates"])
-    per_s = steps / (float(last["wall_s"]) - float(first["wall_s"]))
-    return {"gradient_steps_timed": steps, "gradient_steps_per_s": per_s, "projected_1m_min": 1e6 / per_s / 60,
-            "median_update_ms": median([float(r["update_ms"]) for r in rows])}
+
+    def rate(algo, steps, log_every):
+        run_dir = os.path.join(tmp, "offline-" + algo)
+        cmd = [bin_path("learner/es-train"), "--env", "Hopper-v2", "--algo", algo, "--dataset", dataset,
+               "--steps", str(steps), "--eval-every", "1000000", "--log-every", str(log_every),
+               "--checkpoint-every", "0", "--seed", "0", "--run-dir", run_dir]
+        with open(run_dir + ".log", "w") as out:
+            subprocess.run(cmd, stdout=out, stderr=subprocess.STDOUT, check=True, timeout=900)
+        rows = read_csv(os.path.join(run_dir, "train.csv"))
+        first, last = rows[0], rows[-1]  # from the end of the first window on, as in train
+        timed = float(last["updates"]) - float(first["updates"])
+        per_s = timed / (float(last["wall_s"]) - float(first["wall_s"]))
+        return {"gradient_steps_timed": timed, "gradient_steps_per_s": per_s, "projected_1m_min": 1e6 / per_s / 60,
+                "median_update_ms": median([float(r["update_ms"]) for r in rows])}
+
+    out = rate("td3bc", p["offline_steps"], 1000)
+    out["baselines"] = {algo: rate(algo, steps, steps // 4) for algo, steps in p["baseline_steps"].items()}
+    return out
 
 
 # ------------------------------------------------------------------------------------------------------ table
@@ -463,6 +474,10 @@ def report(info, profile, res):
                   f"paper's {PAPER_TD3BC_1M_MIN:.0f} min on a GPU  " +
                   check("offline TD3+BC 1M gradient steps", f"{O['projected_1m_min']:.1f} min",
                         f"<={PAPER_TD3BC_1M_MIN:.0f} min", O["projected_1m_min"] <= PAPER_TD3BC_1M_MIN)]
+        for algo, B in O.get("baselines", {}).items():
+            lines.append(f"  baseline {BASELINE_NAMES[algo]:<12} {B['gradient_steps_per_s']:7.1f} gradient steps/s "
+                         f"(median update {B['median_update_ms']:.1f} ms) -> 1M in "
+                         f"{B['projected_1m_min'] / 60:.1f} h, at its defaults")
     print("\n".join(lines), flush=True)
     return checks
 
