@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <stdexcept>
 #include <string>
 
@@ -54,7 +55,7 @@ void start_proposals(const ActionBox& box, Rng& rng, const Eigen::Ref<const Matr
 
 void gaussian_proposals(const Eigen::Ref<const Matrix>& mean, const Vector& sigma, const ActionBox& box, Rng& rng,
                         int n, Eigen::Index first, ConservativePenalty* p) {
-  const auto half_log_2pi = static_cast<float>(0.5 * std::log(2.0 * M_PI));
+  const auto half_log_2pi = static_cast<float>(0.5 * std::log(2.0 * std::numbers::pi));
   const float log_norm = -(sigma.array().log().sum() + half_log_2pi * static_cast<float>(box.dim()));
   const Eigen::Index b = mean.cols();
   for (int draw = 0; draw < n; ++draw)

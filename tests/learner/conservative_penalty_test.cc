@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
 #include <vector>
 
@@ -127,7 +128,7 @@ TEST(ConservativePenalty, GaussianProposalsAreDrawsAroundTheMeanWithTheirDensity
     double expected = 0;  // the Gaussian's log-density at the unclipped draw
     for (int i = 0; i < 2; ++i) {
       const double z = (p.actions(i, c) - mean(i, 2)) / sigma[i];
-      expected += -0.5 * z * z - std::log(sigma[i]) - 0.5 * std::log(2 * M_PI);
+      expected += -0.5 * z * z - std::log(sigma[i]) - 0.5 * std::log(2 * std::numbers::pi);
     }
     EXPECT_NEAR(p.log_density(0, c), expected, 1e-3);
   }
