@@ -101,9 +101,10 @@ class Cell:
                "--eval-every", str(a.eval_every), "--run-dir", self.dir] + common
         if a.datasets:
             cmd += ["--dataset", os.path.join(a.datasets, self.env + ".hdf5")]
+        cmd += shlex.split(a.extra)
         if self.algo not in BASELINES:
-            cmd += ["--es-alpha", f"{self.alpha:g}"]
-        return cmd + shlex.split(a.extra)
+            cmd += ["--es-alpha", f"{self.alpha:g}"] + shlex.split(a.es_extra)
+        return cmd
 
     def set_failed_aside(self):
         n = 1
@@ -267,7 +268,10 @@ def main():
     grid.add_argument("--steps", type=int, default=1_000_000, help="env steps per cell (offline: gradient steps)")
     grid.add_argument("--eval-every", type=int, default=5000, help="env steps between evaluations (the paper's)")
     grid.add_argument("--threads", type=int, default=1, help="es-train --threads per cell")
-    grid.add_argument("--extra", default="", help="more es-train flags for each new cell: --extra='--critics 5'")
+    grid.add_argument("--extra", default="", help="more es-train flags for each new cell, baselines included: "
+                      "--extra='--eval-episodes 5'")
+    grid.add_argument("--es-extra", default="", help="more es-train flags for the ES family's new cells only (not "
+                      "REDQ, CQL or MCQ, which keep their own settings): --es-extra='--critics 5'")
     grid.add_argument("--es-train", default=os.path.join(ROOT, "build", "learner", "es-train"))
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)

@@ -59,7 +59,7 @@ void Sac::draw_policy_actions(const Eigen::Ref<const Matrix>& obs, int n, Eigen:
   const Matrix& out = actor_.forward(obs);
   repeated_out_.resize(out.rows(), n * b);
   for (int draw = 0; draw < n; ++draw) repeated_out_.middleCols(draw * b, b) = out;
-  sample_tanh_gaussian(repeated_out_, box_, rng_, &proposal_draw_);
+  sample_tanh_gaussian(repeated_out_, box_, rng_, &proposal_draw_, config_.head);
   actions->middleCols(first, n * b) = proposal_draw_.action;
   if (log_prob != nullptr) log_prob->middleCols(first, n * b) = proposal_draw_.log_prob;
 }
@@ -98,7 +98,7 @@ UpdateStats Sac::update(const TransitionBatch& batch) {
   const Eigen::Index b = batch.size();
 
   // Critics: a' ~ π(s'), the entropy bonus inside the bootstrap, the ES penalty on the ensemble.
-  sample_tanh_gaussian(actor_.forward(batch.next_obs), box_, rng_, &draw_);
+  sample_tanh_gaussian(actor_.forward(batch.next_obs), box_, rng_, &draw_, config_.head);
   random_subset(config_.target_subset, rng_, &subset_pool_, &subset_);
   // With a subset, the whole ensemble's disagreement (8 more target critics for REDQ) is measured on the actor's
   // updates only: once per env step at REDQ's UTD of 20.
@@ -125,7 +125,7 @@ UpdateStats Sac::update(const TransitionBatch& batch) {
   if (!actor_step) return stats;
   // Actor: L = mean_j [α·log π(ã_j|s_j) − λ·mean_k Q_k(s_j, ã_j)] (min_k with actor_on_min), ã reparameterized;
   // SAC+BC (bc_alpha > 0) adds TD3+BC's cloning term on ã, λ = 1 otherwise.
-  sample_tanh_gaussian(actor_.forward(batch.obs), box_, rng_, &draw_);
+  sample_tanh_gaussian(actor_.forward(batch.obs), box_, rng_, &draw_, config_.head);
   const bool bc = config_.bc_alpha > 0.0f;
   float mean_abs_q = 0.0f;
   const float q = config_.actor_on_min

@@ -41,6 +41,7 @@ struct SacConfig {
   CqlConfig cql;                // conservative penalty on the critics; weight 0 = none
   McqConfig mcq;                // MCQ's OOD regression; λ 1 = none
   bool actor_on_min = false;    // the actor ascends min_k Q_k (SAC's and MCQ's references) instead of the mean
+  TanhGaussianLimits head;      // the policy head's clamps (MCQ: its reference's, kRlkitLimits)
   BehaviorVaeConfig vae;        // MCQ's behaviour model
   EsConfig es;
   int threads = 1;              // learner threads (critics and layer products are shared); any count, same bits

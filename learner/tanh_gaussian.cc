@@ -3,8 +3,6 @@
 #include <cmath>
 #include <numbers>
 
-#include "common/policy.h"
-
 namespace es {
 namespace {
 
@@ -14,21 +12,25 @@ constexpr float kTanhEpsilon = 1e-6f;
 }  // namespace
 
 void sample_tanh_gaussian(const Eigen::Ref<const Matrix>& net_out, const ActionBox& box, Rng& rng,
-                          TanhGaussianDraw* draw) {
+                          TanhGaussianDraw* draw, const TanhGaussianLimits& limits) {
   draw->noise.resize(box.dim(), net_out.cols());
   for (Eigen::Index j = 0; j < draw->noise.size(); ++j) draw->noise(j) = static_cast<float>(rng.normal());
-  evaluate_tanh_gaussian(net_out, box, draw);
+  evaluate_tanh_gaussian(net_out, box, draw, limits);
 }
 
-void evaluate_tanh_gaussian(const Eigen::Ref<const Matrix>& net_out, const ActionBox& box, TanhGaussianDraw* draw) {
+void evaluate_tanh_gaussian(const Eigen::Ref<const Matrix>& net_out, const ActionBox& box, TanhGaussianDraw* draw,
+                            const TanhGaussianLimits& limits) {
   const int a = box.dim();
   const Eigen::Index b = net_out.cols();
-  const auto mean = net_out.topRows(a);
-  const auto raw_log_std = net_out.bottomRows(a);
-  draw->clamped = ((raw_log_std.array() >= kLogStdMin) && (raw_log_std.array() <= kLogStdMax)).cast<float>();
-  const auto log_std = raw_log_std.array().max(kLogStdMin).min(kLogStdMax);
+  const auto raw_mean = net_out.topRows(a).array();
+  const auto raw_log_std = net_out.bottomRows(a).array();
+  const float m = limits.mean_bound;
+  draw->mean_inside = ((raw_mean >= -m) && (raw_mean <= m)).cast<float>();
+  const auto mean = raw_mean.max(-m).min(m);
+  draw->clamped = ((raw_log_std >= limits.log_std_min) && (raw_log_std <= limits.log_std_max)).cast<float>();
+  const auto log_std = raw_log_std.max(limits.log_std_min).min(limits.log_std_max);
   draw->std = log_std.exp();
-  draw->squashed = (mean.array() + draw->std.array() * draw->noise.array()).tanh();
+  draw->squashed = (mean + draw->std.array() * draw->noise.array()).tanh();
   draw->action = (draw->squashed.array().colwise() * box.half_range.array()).colwise() + box.mid.array();
   // log N(u; μ, σ) = −ε²/2 − log σ − log √(2π); the change of variables a = mid + h·tanh(u) subtracts
   // log(1 − tanh² u) + log h per dimension.
@@ -54,7 +56,8 @@ void tanh_gaussian_backward(const TanhGaussianDraw& draw, const ActionBox& box,
                       g_lp * 2.0f * t / (1.0f - t.square() + kTanhEpsilon);
   const auto grad_u = grad_t * (1.0f - t.square());
   grad_net_out->resize(2 * a, draw.noise.cols());
-  grad_net_out->topRows(a) = grad_u;  // u = μ + σε; the Gaussian term −ε²/2 is constant in μ at fixed ε
+  // u = μ + σε; the Gaussian term −ε²/2 is constant in μ at fixed ε. Zero outside the mean's clamp.
+  grad_net_out->topRows(a) = grad_u * draw.mean_inside.array();
   // d u / d log σ = σε; log π also has −log σ directly. Zero outside the clamp.
   grad_net_out->bottomRows(a) = (grad_u * draw.std.array() * draw.noise.array() - g_lp) * draw.clamped.array();
 }

@@ -31,7 +31,8 @@ void add_train_flags(CLI::App& app, TrainConfig& c) {
   app.add_option("--run-dir", c.run_dir, "Run directory (default runs/<env>-<algo>-s<seed>)");
   app.add_option("--resume", c.resume, "Continue the run in this directory from its checkpoint");
   app.add_option("--batch-size", c.batch_size, "Minibatch size")->capture_default_str();
-  app.add_option("--buffer-size", c.buffer_size, "Replay capacity (transitions)")->capture_default_str();
+  app.add_option("--buffer-size", c.buffer_size, "Replay capacity (transitions); a --dataset run holds all its rows")
+      ->capture_default_str();
   app.add_option("--log-every", c.log_every, "Updates per train.csv row")->capture_default_str();
   app.add_option("--checkpoint-every", c.checkpoint_every, "Env steps between checkpoints (0: only at the end)")
       ->capture_default_str();
@@ -93,6 +94,7 @@ struct AlgoDefaults {
   float mcq_lambda = 1.0f;
   std::vector<int> hidden = {256, 256};
   bool actor_on_min = false;
+  TanhGaussianLimits head = {};
 };
 
 AlgoDefaults algo_defaults(const std::string& algo) {
@@ -109,11 +111,11 @@ AlgoDefaults algo_defaults(const std::string& algo) {
   // CQL(TD3+BC): TD3+BC whose critics carry CQL's penalty (weight 5, CQL's Gym setting) in place of ES's.
   if (algo == "cql") return {.critics = 2, .policy_delay = 2, .updates_per_step = 1, .start_steps = 0,
                              .target_subset = 0, .es_alpha = 0.0f, .bc_alpha = 2.5f, .cql_weight = 5.0f};
-  // MCQ as its authors' code runs it: SAC with 400-400-400 networks, λ 0.7, the actor on the critics' minimum, no
-  // ES, no cloning.
+  // MCQ as its authors' code runs it: SAC with 400-400-400 networks, λ 0.7, the actor on the critics' minimum, its
+  // head's clamps, no ES, no cloning.
   if (algo == "mcq") return {.critics = 2, .policy_delay = 1, .updates_per_step = 1, .start_steps = 0,
                              .target_subset = 0, .es_alpha = 0.0f, .mcq_lambda = 0.7f, .hidden = {400, 400, 400},
-                             .actor_on_min = true};
+                             .actor_on_min = true, .head = kRlkitLimits};
   throw std::invalid_argument("--algo " + algo + ": unknown algorithm (known: td3, sac, redq, td3bc, sacbc, cql, mcq)");
 }
 
@@ -166,6 +168,7 @@ void finalize(TrainConfig& c) {
     if (h <= 0) throw std::invalid_argument("--vae-hidden: layer widths must be positive");
   if (c.td3.hidden == std::vector<int>{0}) c.td3.hidden = d.hidden;
   c.sac.actor_on_min = d.actor_on_min;
+  c.sac.head = d.head;
   require(!learns_from_data(c.algo) || !c.dataset.empty(),
           "--algo " + c.algo + " learns offline: give it --dataset FILE");
   require(c.exploration.start_steps >= 0, "--start-steps must be non-negative");

@@ -117,6 +117,10 @@ class PaperGrid(unittest.TestCase):
         self.assertEqual(len(cql_line), 1)
         self.assertIn(os.path.join(out, "hopper-random-v2", "cql", "seed0"), cql_line[0])
         self.assertNotIn("--es-alpha", cql_line[0], "CQL(TD3+BC) runs at its own settings")
+        self.assertTrue(all("--hidden 32,32" in line for line in lines), "--extra reaches every cell")
+        lines = grid("list", "--es-extra=--critics 3").stdout.splitlines()
+        self.assertEqual(["--critics 3" in line for line in lines], ["--algo cql" not in line for line in lines],
+                         "--es-extra reaches the ES family's cells only")
         self.assertEqual(grid("run").stdout.count("finished "), 3)
         self.assertIn("3 done of 3 cells", grid("status").stdout)
         cell = os.path.join(out, "hopper-random-v2", "td3bc-es0.2", "seed0")

@@ -23,10 +23,10 @@ ActionBox make_box(std::vector<double> lo, std::vector<double> hi) { return Acti
 
 // L = Σ w_a ⊙ a + Σ w_lp ⊙ log π as a function of the network output, at fixed ε, in double for the differences.
 double weighted_loss(const Matrix& net_out, const ActionBox& box, const Matrix& noise, const Matrix& w_a,
-                     const Matrix& w_lp) {
+                     const Matrix& w_lp, const TanhGaussianLimits& limits = {}) {
   TanhGaussianDraw d;
   d.noise = noise;
-  evaluate_tanh_gaussian(net_out, box, &d);
+  evaluate_tanh_gaussian(net_out, box, &d, limits);
   return (d.action.cast<double>().array() * w_a.cast<double>().array()).sum() +
          (d.log_prob.cast<double>().array() * w_lp.cast<double>().array()).sum();
 }
@@ -64,19 +64,24 @@ TEST(TanhGaussian, DensityIntegratesToOneOverTheBox) {
   EXPECT_NEAR(integral, 1.0, 2e-3);
 }
 
-TEST(TanhGaussian, BackwardMatchesFiniteDifferences) {
+// The head's backward pass against central differences of weighted_loss, at the given clamps; out(a + 1, 2) lies
+// below every log σ clamp, and out(0, 1) is mean_outside.
+void check_backward_against_finite_differences(const TanhGaussianLimits& limits, float mean_outside) {
   const ActionBox box = make_box({-1.0, -0.4, 0.0}, {1.0, 0.4, 2.0});  // asymmetric box on purpose
   Rng rng(5);
   const int a = 3, b = 4;
   Matrix out(2 * a, b), noise(a, b), w_a(a, b), w_lp(1, b);
   for (Eigen::Index i = 0; i < out.size(); ++i) out(i) = static_cast<float>(rng.uniform(-1, 1));
-  out(a + 1, 2) = -25.0f;  // a log σ below the clamp: no gradient may pass there
+  out(a + 1, 2) = -25.0f;
+  out(0, 1) = mean_outside;
   for (Eigen::Index i = 0; i < noise.size(); ++i) noise(i) = static_cast<float>(rng.normal());
+  out(a, 1) = 1.5f;  // a wide σ that brings u = μ + σε back from tanh's flat tails, where a clamp would not show
+  noise(0, 1) = -2.0f;
   for (Eigen::Index i = 0; i < w_a.size(); ++i) w_a(i) = static_cast<float>(rng.uniform(-1, 1));
   for (Eigen::Index i = 0; i < w_lp.size(); ++i) w_lp(i) = static_cast<float>(rng.uniform(-1, 1));
   TanhGaussianDraw d;
   d.noise = noise;
-  evaluate_tanh_gaussian(out, box, &d);
+  evaluate_tanh_gaussian(out, box, &d, limits);
   Matrix grad;
   tanh_gaussian_backward(d, box, w_a, w_lp, &grad);
   for (Eigen::Index i = 0; i < out.size(); ++i) {
@@ -84,10 +89,37 @@ TEST(TanhGaussian, BackwardMatchesFiniteDifferences) {
     const float h = 1e-2f;
     plus(i) += h;
     minus(i) -= h;
-    const double fd = (weighted_loss(plus, box, noise, w_a, w_lp) - weighted_loss(minus, box, noise, w_a, w_lp)) / (2 * h);
+    const double fd = (weighted_loss(plus, box, noise, w_a, w_lp, limits) -
+                       weighted_loss(minus, box, noise, w_a, w_lp, limits)) / (2 * h);
     EXPECT_NEAR(grad(i), fd, 2e-3 + 2e-2 * std::fabs(fd)) << "output entry " << i;
   }
   EXPECT_EQ(grad(a + 1, 2), 0.0f);
+}
+
+TEST(TanhGaussian, BackwardMatchesFiniteDifferences) {
+  check_backward_against_finite_differences(TanhGaussianLimits{}, 0.5f);
+}
+
+TEST(TanhGaussian, BackwardMatchesFiniteDifferencesAtMcqsClamps) {
+  // 9.5 is past kRlkitLimits' mean bound (9): its gradient is zero and its action that of a mean of 9.
+  check_backward_against_finite_differences(kRlkitLimits, 9.5f);
+}
+
+TEST(TanhGaussian, RlkitLimitsClampTheMeanAndTheLogStd) {
+  const ActionBox box = make_box({-1.0}, {1.0});
+  Matrix out(2, 2), at_bounds(2, 2);
+  out << 12.0f, -0.3f, -8.0f, 3.0f;  // column 0: mean 12, log σ −8; column 1: mean −0.3, log σ 3
+  at_bounds << 9.0f, -0.3f, -5.0f, 2.0f;
+  TanhGaussianDraw d, bounded, sac;
+  d.noise = bounded.noise = sac.noise = Matrix::Constant(1, 2, -1.5f);
+  evaluate_tanh_gaussian(out, box, &d, kRlkitLimits);
+  evaluate_tanh_gaussian(at_bounds, box, &bounded, kRlkitLimits);
+  EXPECT_EQ(d.action, bounded.action);
+  EXPECT_EQ(d.log_prob, bounded.log_prob);
+  EXPECT_FLOAT_EQ(d.std(0), std::exp(-5.0f));
+  evaluate_tanh_gaussian(out, box, &sac);  // SAC's clamps: log σ −8 passes, and so does the mean
+  EXPECT_FLOAT_EQ(sac.std(0), std::exp(-8.0f));
+  EXPECT_NE(sac.log_prob(0), d.log_prob(0));
 }
 
 TEST(TanhGaussian, TemperatureGradientMatchesFiniteDifferencesOfItsLoss) {

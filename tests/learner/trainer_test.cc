@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -169,6 +170,23 @@ TEST(Trainer, RunResumedAfterACrashPastItsCheckpointMatchesAnUninterruptedOne) {
   for (const char* f : {"eval.csv", "train.csv"})
     EXPECT_EQ(without_wall_columns(whole / f), without_wall_columns(crashed / f)) << f << " differs";
   EXPECT_EQ(lines_containing(crashed / "log.txt", "dropped"), 1);
+}
+
+TEST(TrainConfig, McqTakesItsReferencesPolicyClampsAndSacKeepsItsOwn) {
+  TrainConfig mcq;
+  mcq.algo = "mcq";
+  mcq.dataset = "hopper-medium-v2.hdf5";
+  finalize(mcq);
+  EXPECT_EQ(mcq.sac.head.log_std_min, -5.0f);
+  EXPECT_EQ(mcq.sac.head.log_std_max, 2.0f);
+  EXPECT_EQ(mcq.sac.head.mean_bound, 9.0f);
+  for (const char* algo : {"sac", "redq"}) {
+    TrainConfig sac;
+    sac.algo = algo;
+    finalize(sac);
+    EXPECT_EQ(sac.sac.head.log_std_min, -20.0f) << algo;
+    EXPECT_TRUE(std::isinf(sac.sac.head.mean_bound)) << algo;
+  }
 }
 
 TEST(Trainer, RefusesToOverwriteAnExistingRun) {

@@ -237,6 +237,7 @@ TEST_F(NoAlloc, SacSacBcCqlMcqAndRedqUpdate) {
       c.cql.weight = cql;     // with CQL's penalty
       c.mcq.lambda = critics == 3 ? 0.7f : 1.0f;  // MCQ, its actor on the critics' minimum
       c.actor_on_min = critics == 3;
+      if (critics == 3) c.head = kRlkitLimits;
       c.vae.hidden = {64, 64};
       c.threads = threads;
       Sac agent(11, unit_box(3), c, 1);
