@@ -1,7 +1,7 @@
-// es-actor: one actor of a distributed run. It steps its own env (or --envs of them in turn) with the newest weights es-learner published
-// and sends its transitions to es-replay, until SIGTERM (or --max-steps). It takes the same training flags as
-// every process of the run (es-launch passes them all alike) and uses those that concern acting: env, model,
-// seed and exploration noise. Its policy's shape comes with the weights, so it needs no --hidden.
+// es-actor: one actor of a distributed run. It steps its own env (or --envs of them in turn) with the newest weights
+// es-learner published and sends its transitions to es-replay, until SIGTERM (or --max-steps). It takes the same
+// training flags as every process of the run (es-launch passes them all alike) and uses those that concern acting: env,
+// model, seed and exploration noise. Its policy's shape comes with the weights, so it needs no --hidden.
 //
 // Random actions: the actor acts uniformly at random until the learner publishes weights it has trained, which
 // it begins once the fleet has taken --start-steps env steps, so the fleet's random warm-up is --start-steps in
@@ -97,8 +97,9 @@ int main(int argc, char** argv) {
                                 .obs_dim = spec.obs_dim,
                                 .act_dim = spec.act_dim,
                                 .algo = config.algo};
-    es::ReplaySink sink(context, flags.replay, me,
-                        {.window = flags.window, .envs = flags.envs, .connection = {.silence_s = flags.replay_timeout_s}}, log, stop);
+    es::ReplaySink sink(
+        context, flags.replay, me,
+        {.window = flags.window, .envs = flags.envs, .connection = {.silence_s = flags.replay_timeout_s}}, log, stop);
     es::WeightSubscriber weights(context, flags.learner, me, log);
     log->info("{} on {}: transitions to es-replay at {}, weights from es-learner at {}", peer_id, config.env,
               flags.replay, flags.learner);

@@ -95,7 +95,8 @@ void ReplaySink::add(const TransitionBatch& batch) {
   msg.set_env_steps(static_cast<uint64_t>(env_steps_));
   msg.set_policy_version(policy_version_);
   // Acks are read only when the window is full: reading them as they come would cost a check of the socket per
-  // batch, and the window holds them meanwhile. Until it is sent: a replay that goes away at the moment of sending is waited for like a full window.
+  // batch, and the window holds them meanwhile. Until it is sent: a replay that goes away at the moment of sending is
+  // waited for like a full window.
   for (;;) {
     const auto start = Clock::now();
     bool waited = false;

@@ -95,7 +95,9 @@ std::string read_framed_file(const std::string& path, std::string_view magic, ui
   const auto size = r.pod<uint64_t>("payload size");
   const auto crc = r.pod<uint32_t>("checksum");
   const auto file_size = std::filesystem::file_size(path);
-  if (size > file_size) r.fail("truncated: header promises " + std::to_string(size) + " payload bytes, file has " + std::to_string(file_size));
+  if (size > file_size)
+    r.fail("truncated: header promises " + std::to_string(size) + " payload bytes, file has " +
+           std::to_string(file_size));
   std::string payload(size, '\0');
   r.bytes(payload.data(), size, "payload");
   if (crc32(payload.data(), payload.size()) != crc) r.fail("checksum mismatch: the file is corrupt");

@@ -24,7 +24,9 @@ class BinaryWriter {
     static_assert(std::is_trivially_copyable_v<T>);
     out_.write(reinterpret_cast<const char*>(&value), sizeof(T));
   }
-  void bytes(const void* data, size_t size) { out_.write(static_cast<const char*>(data), static_cast<std::streamsize>(size)); }
+  void bytes(const void* data, size_t size) {
+    out_.write(static_cast<const char*>(data), static_cast<std::streamsize>(size));
+  }
   // The underlying stream, for types that serialize themselves onto a std::ostream.
   std::ostream& stream() { return out_; }
   void string(std::string_view s) {

@@ -9,7 +9,8 @@ namespace es {
 std::unique_ptr<Agent> make_agent(const TrainConfig& config, int obs_dim, const ActionBox& box) {
   // The agent's stream is derived from the run seed, apart from the env, sampler and eval streams.
   const uint64_t seed = Rng::derive(config.seed, /*stream=*/1).next_u64();
-  if (config.algo == "td3" || config.algo == "td3bc" || config.algo == "cql") return std::make_unique<Td3>(obs_dim, box, config.td3, seed);
+  if (config.algo == "td3" || config.algo == "td3bc" || config.algo == "cql")
+    return std::make_unique<Td3>(obs_dim, box, config.td3, seed);
   if (config.algo == "sac" || config.algo == "sacbc" || config.algo == "redq" || config.algo == "mcq") {
     SacConfig sac = config.sac;
     const Td3Config& shared = config.td3;
@@ -24,10 +25,12 @@ std::unique_ptr<Agent> make_agent(const TrainConfig& config, int obs_dim, const 
     sac.cql = shared.cql;
     sac.es = shared.es;
     sac.threads = shared.threads;
-    if (config.algo == "redq" && sac.target_entropy == 0.0f) sac.target_entropy = mbpo_target_entropy(config.env, box.dim());
+    if (config.algo == "redq" && sac.target_entropy == 0.0f)
+      sac.target_entropy = mbpo_target_entropy(config.env, box.dim());
     return std::make_unique<Sac>(obs_dim, box, sac, seed);
   }
-  throw std::invalid_argument("--algo " + config.algo + ": unknown algorithm (known: td3, sac, redq, td3bc, sacbc, cql, mcq)");
+  throw std::invalid_argument("--algo " + config.algo +
+                              ": unknown algorithm (known: td3, sac, redq, td3bc, sacbc, cql, mcq)");
 }
 
 float mbpo_target_entropy(const std::string& env_id, int act_dim) {

@@ -11,7 +11,8 @@ float penalized_next_value(const Eigen::Ref<const Matrix>& q_next, const EsConfi
   const Eigen::Index k = q_next.rows();
   const Eigen::Index batch = q_next.cols();
   if (k < 2) throw std::invalid_argument("es target: need at least 2 critics, got " + std::to_string(k));
-  if (next_value.rows() != 1 || next_value.cols() != batch) throw std::invalid_argument("es target: next_value has the wrong batch size");
+  if (next_value.rows() != 1 || next_value.cols() != batch)
+    throw std::invalid_argument("es target: next_value has the wrong batch size");
   const float inv_k = 1.0f / static_cast<float>(k);
   const float inv_dof = 1.0f / static_cast<float>(config.sample_std ? k - 1 : k);
   double std_sum = 0.0;

@@ -19,8 +19,8 @@ struct EsConfig {
   bool sample_std = true;                  // divide by K−1 (torch.std's default) rather than K
 };
 
-// next_value (1 x B): next_value(j) = min_i q_next(i, j) − α·std_j, for q_next of shape K x B (K ≥ 2). Returns the ensemble
-// disagreement of this batch, mean_j std_j, which is logged every update (the paper's Figure 1).
+// next_value (1 x B): next_value(j) = min_i q_next(i, j) − α·std_j, for q_next of shape K x B (K ≥ 2). Returns the
+// ensemble disagreement of this batch, mean_j std_j, which is logged every update (the paper's Figure 1).
 float penalized_next_value(const Eigen::Ref<const Matrix>& q_next, const EsConfig& config,
                            Eigen::Ref<Matrix> next_value);
 

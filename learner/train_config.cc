@@ -22,7 +22,8 @@ void add_train_flags(CLI::App& app, TrainConfig& c) {
   app.add_option("--start-steps", c.exploration.start_steps,
                  "Uniform random actions (and no updates) for this many steps; -1: td3 25000, sac 10000, redq 5000")
       ->capture_default_str();
-  app.add_option("--utd", c.updates_per_step, "Gradient updates per env step; 0: td3/sac 1, redq 20")->capture_default_str();
+  app.add_option("--utd", c.updates_per_step, "Gradient updates per env step; 0: td3/sac 1, redq 20")
+      ->capture_default_str();
   app.add_option("--seed", c.seed, "Seed of every random stream in the run")->capture_default_str()
       ->check(CLI::Validator([](std::string& v) { return v.starts_with('-') ? "must be non-negative" : ""; },
                              "UINT64"));
@@ -36,8 +37,10 @@ void add_train_flags(CLI::App& app, TrainConfig& c) {
   app.add_option("--log-every", c.log_every, "Updates per train.csv row")->capture_default_str();
   app.add_option("--checkpoint-every", c.checkpoint_every, "Env steps between checkpoints (0: only at the end)")
       ->capture_default_str();
-  app.add_option("--expl-noise", c.exploration.noise_std, "Exploration noise std (x action half-range)")->capture_default_str();
-  app.add_option("--critics", c.td3.critics, "Critics in the ensemble, K >= 2; 0: td3/sac 2, redq 10")->capture_default_str();
+  app.add_option("--expl-noise", c.exploration.noise_std, "Exploration noise std (x action half-range)")
+      ->capture_default_str();
+  app.add_option("--critics", c.td3.critics, "Critics in the ensemble, K >= 2; 0: td3/sac 2, redq 10")
+      ->capture_default_str();
   app.add_option("--es-alpha", c.td3.es.alpha,
                  "ES penalty weight alpha, 0 = plain min-of-K target; -1: td3/sac 0.2, redq 0")->capture_default_str();
   app.add_option("--es-std", c.es_std, "per-sample (paper Eq. 3) or batch-mean (authors' code)")->capture_default_str()
@@ -50,8 +53,11 @@ void add_train_flags(CLI::App& app, TrainConfig& c) {
   app.add_option("--actor-lr", c.td3.actor_lr, "Actor Adam learning rate")->capture_default_str();
   app.add_option("--critic-lr", c.td3.critic_lr, "Critic Adam learning rate")->capture_default_str();
   app.add_option("--gamma", c.td3.gamma, "Discount")->capture_default_str()->check(CLI::Range(0.0, 1.0));
-  app.add_option("--tau", c.td3.tau, "Polyak rate of the target networks")->capture_default_str()->check(CLI::Range(0.0, 1.0));
-  app.add_option("--policy-noise", c.td3.policy_noise, "Target smoothing noise std (x half-range)")->capture_default_str();
+  app.add_option("--tau", c.td3.tau, "Polyak rate of the target networks")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--policy-noise", c.td3.policy_noise, "Target smoothing noise std (x half-range)")
+      ->capture_default_str();
   app.add_option("--noise-clip", c.td3.noise_clip, "Target smoothing noise clip (x half-range)")->capture_default_str();
   app.add_option("--actor-critics", c.td3.actor_critics,
                  "TD3: the actor ascends the mean of the first N critics; 0: all K (ES paper, Eq. 5), 1: Q1 (Fujimoto)")
@@ -68,13 +74,16 @@ void add_train_flags(CLI::App& app, TrainConfig& c) {
   app.add_option("--mcq-lambda", c.sac.mcq.lambda,
                  "MCQ's lambda: the critics' data regression weighs lambda, the policy's actions' regression to the "
                  "behaviour's best value 1 - lambda; -1: mcq 0.7, others 1 (none)")->capture_default_str();
-  app.add_option("--mcq-samples", c.sac.mcq.samples, "MCQ: policy and behaviour actions per state")->capture_default_str();
+  app.add_option("--mcq-samples", c.sac.mcq.samples, "MCQ: policy and behaviour actions per state")
+      ->capture_default_str();
   app.add_option("--vae-hidden", c.sac.vae.hidden, "MCQ: hidden widths of the behaviour model's encoder and decoder")
       ->capture_default_str()->delimiter(',');
-  app.add_option("--policy-delay", c.td3.policy_delay, "Critic updates per actor update; 0: td3 2, sac 1, redq 20")->capture_default_str();
+  app.add_option("--policy-delay", c.td3.policy_delay, "Critic updates per actor update; 0: td3 2, sac 1, redq 20")
+      ->capture_default_str();
   app.add_option("--target-subset", c.sac.target_subset,
                  "sac/redq: critics in the target minimum, 0 = all; -1: sac 0, redq 2")->capture_default_str();
-  app.add_option("--initial-alpha", c.sac.initial_alpha, "sac/redq: initial entropy temperature")->capture_default_str();
+  app.add_option("--initial-alpha", c.sac.initial_alpha, "sac/redq: initial entropy temperature")
+      ->capture_default_str();
   app.add_flag("!--fixed-alpha", c.sac.auto_alpha, "sac/redq: keep the temperature at --initial-alpha");
   app.add_option("--alpha-lr", c.sac.alpha_lr, "sac/redq: temperature Adam learning rate")->capture_default_str();
   app.add_option("--target-entropy", c.sac.target_entropy,

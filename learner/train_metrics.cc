@@ -33,7 +33,8 @@ double TrainMetrics::wall_s() const {
   return wall_offset_s_ + std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
 }
 
-void TrainMetrics::add_update(const UpdateStats& s, double update_s, int64_t env_steps, int64_t updates, int64_t log_every) {
+void TrainMetrics::add_update(const UpdateStats& s, double update_s, int64_t env_steps, int64_t updates,
+                              int64_t log_every) {
   TrainWindow& w = window_;
   if (w.start_env_steps < 0) w.start_env_steps = std::max<int64_t>(env_steps - 1, 0);  // offline: env_steps stays 0
   ++w.updates;
@@ -81,7 +82,8 @@ void TrainWindow::save(BinaryWriter& w) const {
 void TrainWindow::load(BinaryReader& r, bool counts_disagreement) {
   for (int64_t* v : {&updates, &actor_updates, &start_env_steps}) *v = r.pod<int64_t>("train.csv window");
   disagreement_updates = counts_disagreement ? r.pod<int64_t>("train.csv window") : updates;
-  for (double* v : {&critic_loss, &actor_loss, &q_mean, &ensemble_std, &update_s}) *v = r.pod<double>("train.csv window");
+  for (double* v : {&critic_loss, &actor_loss, &q_mean, &ensemble_std, &update_s})
+    *v = r.pod<double>("train.csv window");
 }
 
 }  // namespace es

@@ -91,7 +91,8 @@ void Trainer::run(const std::atomic<bool>& stop) {
   progress.finish();
   if (checkpointed_at_ != actor_->steps()) save_checkpoint();
   if (!config_.save_replay.empty() && !stop.load()) save_replay();
-  if (stop.load()) log_->warn("interrupted at {} steps; resume with --resume {}", actor_->steps(), run_.root().string());
+  if (stop.load())
+    log_->warn("interrupted at {} steps; resume with --resume {}", actor_->steps(), run_.root().string());
   else log_->info("done: {} steps, {} updates, last eval {:.1f}", actor_->steps(), agent_->updates(), last_eval_);
 }
 

@@ -68,8 +68,9 @@ es::ReplayServerConfig resolve(const ReplayFlags& f, const es::TrainConfig& trai
   c.shape.capacity = f.capacity > 0 ? f.capacity : train.buffer_size;
   require(f.min_size >= 0, "--min-size must be positive");
   es::RateLimiterConfig& l = c.shape.limiter;
-  l.min_size_to_sample =
-      f.min_size > 0 ? f.min_size : (train.exploration.start_steps > 0 ? train.exploration.start_steps : train.batch_size);
+  l.min_size_to_sample = f.min_size > 0
+                             ? f.min_size
+                             : (train.exploration.start_steps > 0 ? train.exploration.start_steps : train.batch_size);
   require(l.min_size_to_sample <= c.shape.capacity, "--min-size " + std::to_string(l.min_size_to_sample) +
                                                         " exceeds --capacity " + std::to_string(c.shape.capacity) +
                                                         ": sampling could never start");

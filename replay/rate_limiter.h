@@ -44,7 +44,9 @@ class RateLimiter {
 
   // The largest batch can_sample() may ever allow: 2 * error_buffer.
   int64_t max_sample_batch() const;
-  double diff() const { return static_cast<double>(inserts_) * config_.samples_per_insert - static_cast<double>(samples_); }
+  double diff() const {
+    return static_cast<double>(inserts_) * config_.samples_per_insert - static_cast<double>(samples_);
+  }
   double min_diff() const { return offset() - config_.error_buffer; }
   double max_diff() const { return offset() + config_.error_buffer; }
   int64_t inserts() const { return inserts_; }

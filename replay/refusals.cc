@@ -30,7 +30,8 @@ void RefusalCounts::save(BinaryWriter& w) const {
 void RefusalCounts::load(BinaryReader& r) {
   const auto kinds = r.pod<uint32_t>("refusal kinds");
   if (kinds != kRefusalKinds)
-    r.fail("snapshot counts " + std::to_string(kinds) + " refusal reasons, this build " + std::to_string(kRefusalKinds));
+    r.fail("snapshot counts " + std::to_string(kinds) + " refusal reasons, this build " +
+           std::to_string(kRefusalKinds));
   total = r.pod<uint64_t>("refusals");
   for (uint64_t& c : by_reason) c = r.pod<uint64_t>("refusal count");
 }

@@ -37,7 +37,8 @@ ReplayState initial_state(const ReplayServerConfig& c, spdlog::logger& log) {
   if (c.max_queued < 1) throw std::invalid_argument("max queued sample requests per learner must be at least 1");
   if (!(c.snapshot_every_s >= 0)) throw std::invalid_argument("--snapshot-every-s must be non-negative");
   if (!c.restore) return ReplayState(c.shape);
-  if (c.snapshot_path.empty()) throw std::invalid_argument("--restore needs a snapshot path (--snapshot-path or --run-dir)");
+  if (c.snapshot_path.empty())
+    throw std::invalid_argument("--restore needs a snapshot path (--snapshot-path or --run-dir)");
   if (!std::filesystem::exists(c.snapshot_path))
     throw std::runtime_error("--restore: no snapshot at " + c.snapshot_path);
   const auto start = Clock::now();

@@ -59,7 +59,8 @@ ReplayState read_snapshot(const std::string& path, const ReplayShape& shape) {
   std::istringstream payload(read_framed_file(path, kMagic, kSnapshotVersion), std::ios::binary);
   BinaryReader r(payload, path);
   const std::string env_id = r.string("env id", 1024);
-  if (env_id != shape.env_id) r.fail("replay snapshot of env '" + env_id + "', this replay serves '" + shape.env_id + "'");
+  if (env_id != shape.env_id)
+    r.fail("replay snapshot of env '" + env_id + "', this replay serves '" + shape.env_id + "'");
   ReplayState state(shape);
   state.buffer.load(r);
   state.limiter.load(r);

@@ -244,7 +244,8 @@ Gemm::Gemm(Op op, Index m, Index n, Index k) : op_(op), m_(m), n_(n), k_(k) {
   // kernel's arithmetic.
   vector_ = op == Op::kNN && m >= kBlockedMinRows && n >= 1 && !blocked_;
   // Otherwise the same dispatch as Eigen's: tiny products go coefficient-wise and vector-shaped ones to GEMV.
-  packed_ = !blocked_ && !vector_ && m > 0 && n > 0 && k > 0 && m != 1 && n != 1 && m + n + k >= EIGEN_GEMM_TO_COEFFBASED_THRESHOLD;
+  packed_ = !blocked_ && !vector_ && m > 0 && n > 0 && k > 0 && m != 1 && n != 1 &&
+            m + n + k >= EIGEN_GEMM_TO_COEFFBASED_THRESHOLD;
   if (!packed_) return;
   kc_ = k;
   mc_ = m;

@@ -7,8 +7,8 @@
 // C as one chain of multiply-adds in k order, the same in every tile, and splits work between threads by columns,
 // or by whole packets of rows: so the bits of a result never depend on how many threads shared it. A one-column
 // product (a batch of one, as actors act) runs the same chains on a taller register panel, so its bits are those
-// of that column in any batch. Smaller products go to Eigen's kernels, driven with caller-owned packing buffers (Eigen's own GEMM mallocs them on every
-// call past EIGEN_STACK_ALLOCATION_LIMIT), on one thread.
+// of that column in any batch. Smaller products go to Eigen's kernels, driven with caller-owned packing buffers
+// (Eigen's own GEMM mallocs them on every call past EIGEN_STACK_ALLOCATION_LIMIT), on one thread.
 
 #include <Eigen/Core>
 

@@ -239,7 +239,8 @@ void Mlp::backward_layer(int l, const Eigen::Ref<const Matrix>& g, bool want_par
   const bool input_grad = l > 0 || first_input_row < layer.in;
   // Into the layer below, dL/d(its W x + b) straight away; below the first layer, dL/d(input).
   const Activation below = l > 0 ? layers_[l - 1].activation : Activation::kIdentity;
-  const Epilogue ep = below == Activation::kIdentity ? Epilogue::assign() : Epilogue::activation_grad(below, out_[l - 1]);
+  const Epilogue ep =
+      below == Activation::kIdentity ? Epilogue::assign() : Epilogue::activation_grad(below, out_[l - 1]);
   const auto w = weight(l);
   const auto w_in = w.rightCols(layer.in - (l > 0 ? 0 : first_input_row));
   const Eigen::Ref<Matrix> dx =

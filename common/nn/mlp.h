@@ -96,7 +96,9 @@ class Mlp {
   };
 
   void resize_batch(Eigen::Index batch);
-  const Matrix& layer_input(int l) const { return l > 0 ? out_[l - 1] : input_view_ != nullptr ? *input_view_ : input_; }
+  const Matrix& layer_input(int l) const {
+    return l > 0 ? out_[l - 1] : input_view_ != nullptr ? *input_view_ : input_;
+  }
   void check_input(const Eigen::Ref<const Matrix>& x) const;
   const Matrix& run_forward();
   // dL/dθ of layer l (if want_param_grads) and dL/d(its input) (if wanted), from g = dL/d(W x + b).

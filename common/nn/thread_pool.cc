@@ -28,7 +28,8 @@ inline void cpu_relax() {
 }  // namespace
 
 ThreadPool::ThreadPool(int threads) {
-  if (threads < 1) throw std::invalid_argument("thread pool: threads must be at least 1, got " + std::to_string(threads));
+  if (threads < 1)
+    throw std::invalid_argument("thread pool: threads must be at least 1, got " + std::to_string(threads));
   workers_.reserve(static_cast<size_t>(threads - 1));
   for (int part = 1; part < threads; ++part) workers_.emplace_back([this, part] { worker(part); });
 }

@@ -152,7 +152,8 @@ TEST(Walker2dObservation, LayoutIsQposFromHeightThenClippedQvel) {
   auto env = env_at(kId, qpos, qvel);
   Obs obs;
   env->observe(obs);
-  const Obs expected = {1.1, 0.05, -0.2, -0.3, 0.1, -0.4, -0.5, 0.2, 1.5, -2.0, 3.0, 10.0, -10.0, 0.5, 10.0, -10.0, 9.5};
+  const Obs expected = {1.1,  0.05, -0.2, -0.3,  0.1, -0.4, -0.5,  0.2, 1.5,
+                        -2.0, 3.0,  10.0, -10.0, 0.5, 10.0, -10.0, 9.5};
   for (int i = 0; i < 17; ++i) EXPECT_EQ(obs[i], expected[i]) << "obs[" << i << "]";
 }
 

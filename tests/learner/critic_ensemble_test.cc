@@ -160,7 +160,8 @@ double conservative_loss(const nn::MlpSpec& spec, const Vector& theta, const Mat
 TEST(CriticEnsemble, ConservativeRegressionGradientIsTheFiniteDifferenceOfItsLoss) {
   Rng rng(5);
   nn::ThreadPool pool(2);
-  CriticEnsemble critics(3, 2, 3, {16, 16}, 1e-3f, rng, &pool);  // 2 critics whole on a thread, 1 shared  // 2 critics whole on a thread, 1 shared
+  CriticEnsemble critics(3, 2, 3, {16, 16}, 1e-3f, rng,
+                         &pool);  // 2 critics whole on a thread, 1 shared  // 2 critics whole on a thread, 1 shared
   const int b = 6, s = 4;
   Matrix obs(3, b), action(2, b), y(1, b);
   for (Eigen::Index i = 0; i < obs.size(); ++i) obs.data()[i] = static_cast<float>(rng.normal());

@@ -73,7 +73,8 @@ std::string sac(int critics, int subset, int threads) {
 TEST(Threads, Td3TrainsTheSameBitsOnAnyNumberOfThreads) {
   for (int critics : {2, 3, 5}) {
     const std::string one = td3(critics, 1);
-    for (int threads : {2, 3}) EXPECT_EQ(td3(critics, threads), one) << critics << " critics, " << threads << " threads";
+    for (int threads : {2, 3})
+      EXPECT_EQ(td3(critics, threads), one) << critics << " critics, " << threads << " threads";
   }
 }
 

@@ -241,7 +241,8 @@ TEST_F(NoAlloc, SacSacBcCqlMcqAndRedqUpdate) {
       c.vae.hidden = {64, 64};
       c.threads = threads;
       Sac agent(11, unit_box(3), c, 1);
-      check_updates(agent, 11, 3, ("sac, " + std::to_string(critics) + " critics, threads " + std::to_string(threads)).c_str());
+      check_updates(agent, 11, 3,
+                    ("sac, " + std::to_string(critics) + " critics, threads " + std::to_string(threads)).c_str());
     }
   }
 }

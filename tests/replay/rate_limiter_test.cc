@@ -72,7 +72,8 @@ double simulate(const RateLimiterConfig& config, const std::vector<int64_t>& ins
     if (size >= config.min_size_to_sample) {
       // The header's bound: within the error buffer, plus one insert's overshoot above.
       EXPECT_GE(l.diff(), l.min_diff()) << "tick " << t;
-      EXPECT_LE(l.diff(), l.max_diff() + static_cast<double>(largest_insert) * config.samples_per_insert) << "tick " << t;
+      EXPECT_LE(l.diff(), l.max_diff() + static_cast<double>(largest_insert) * config.samples_per_insert)
+          << "tick " << t;
     }
   }
   return static_cast<double>(sampled) / static_cast<double>(inserted - config.min_size_to_sample);

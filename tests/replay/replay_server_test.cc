@@ -397,7 +397,8 @@ TEST(ReplayServer, RefusesBadInputCountsItAndKeepsServingAWellFormedActor) {
   expect_bad([](wire::Transitions* t) { (*t->mutable_terminated())[2] = 2; }, "is not 0 or 1");
   expect_bad([](wire::Transitions* t) {
     t->set_count(0);
-    t->clear_obs(), t->clear_action(), t->clear_reward(), t->clear_next_obs(), t->clear_terminated(), t->clear_truncated();
+    t->clear_obs(), t->clear_action(), t->clear_reward(), t->clear_next_obs(), t->clear_terminated(),
+        t->clear_truncated();
   }, "count 0");
   // A duplicate sequence.
   wire::Envelope again = transitions(1, numbered(0, 4));
