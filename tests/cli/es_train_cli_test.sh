@@ -36,6 +36,17 @@ kill -0 "$busy" 2>/dev/null || fail_check "the running es-train died when a seco
 kill -INT "$busy"
 wait "$busy"
 
+# bench/td3-paper.toml sets the TD3 paper's settings, and a flag given beside it wins over the file.
+paper="$(dirname "${BASH_SOURCE[0]}")/../../bench/td3-paper.toml"
+if "$program" --config "$paper" --start-steps 500 --steps 600 --eval-every 300 --eval-episodes 1 --threads 1 \
+    --run-dir "$tmp/paper" >/dev/null 2>&1; then
+  for key in 'hidden=\[400, 300\]' 'actor-lr=1e-3' 'critic-lr=1e-3' 'batch-size=100' 'start-steps=500'; do
+    grep -qx "$key" "$tmp/paper/config.toml" || fail_check "td3-paper.toml run: config.toml lacks $key"
+  done
+else
+  fail_check "es-train --config bench/td3-paper.toml failed"
+fi
+
 if ! "$program" --help | grep -q -- "--es-alpha.*0.2"; then
   echo "FAIL: --help does not list --es-alpha with its default"
   failures=$((failures + 1))
