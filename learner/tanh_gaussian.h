@@ -23,13 +23,13 @@ inline constexpr TanhGaussianLimits kRlkitLimits{.log_std_min = -5.0f, .log_std_
 
 // One batch's draw, with what the backward pass needs. Sized once per batch size.
 struct TanhGaussianDraw {
-  Matrix noise;     // ε (act x B)
-  Matrix std;       // σ = exp(clamp(log σ)) (act x B)
-  Matrix squashed;  // tanh(μ + σ⊙ε) (act x B)
-  Matrix clamped;   // 1 where log σ was inside the clamp (the gradient passes), else 0 (act x B)
-  Matrix mean_inside;  // the same for the mean (act x B)
-  Matrix action;    // in the box (act x B)
-  Matrix log_prob;  // log π(a|s) (1 x B)
+  Matrix noise;        // ε (act x B)
+  Matrix std;          // σ = exp(clamp(log σ)) (act x B)
+  Matrix squashed;     // tanh(clamp(μ) + σ⊙ε) (act x B)
+  Matrix clamped;      // 1 where log σ was inside its clamp (the gradient passes), else 0 (act x B)
+  Matrix mean_inside;  // the same for μ (act x B)
+  Matrix action;       // in the box (act x B)
+  Matrix log_prob;     // log π(a|s) (1 x B)
 };
 
 // Fills draw->noise with N(0, 1) draws from rng, then evaluates the head on net_out (2·act x B: μ rows, then log σ).
