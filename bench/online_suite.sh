@@ -14,6 +14,10 @@ only=${1:-}
 run sac-es-hopper     2500 --env Hopper-v2 --algo sac --es-alpha 0.2 --steps 300000
 run td3-es-cheetah    5000 --env HalfCheetah-v2 --algo td3 --es-alpha 0.2 --steps 300000
 run td3-es-walker     2000 --env Walker2d-v2 --algo td3 --es-alpha 0.2 --steps 300000
+# The same at the TD3 paper's own settings (400-300 networks, Adam 1e-3, batch 100, 1000 start steps), where the
+# literature's 300k figures come from; es-train's defaults are the TD3 repository's later ones.
+run td3-es-walker-paper 2000 --env Walker2d-v2 --algo td3 --es-alpha 0.2 --steps 300000 \
+  --config "$root/bench/td3-paper.toml"
 # Short runs that must clearly beat the random policy: a best evaluation above the mean return of 10 episodes of
 # uniform random actions plus 3 of their standard deviations (es-env --random-policy). The step-0 evaluation is
 # no such baseline: an untrained deterministic policy that barely moves stays healthy, which scores well on Ant.

@@ -69,7 +69,16 @@ std::optional<int> parse_command_line(CLI::App& app, TrainConfig& config, int ar
   return std::nullopt;
 }
 
-void write_config(const RunDir& run, const CLI::App& app) {
+void write_config(const RunDir& run, CLI::App& app) {
+  // The file records what the run resolved, not the sentinels it was given ("critics=0": the algorithm's): each
+  // valued option's default is read back from its finalized variable, and a given value yields to it. Flags keep
+  // what was given (a negated flag's variable reads the other way round).
+  for (CLI::Option* option : app.get_options()) {
+    if (option == app.get_config_ptr() || !option->get_configurable() || option->get_expected_min() == 0) continue;
+    option->default_str("");
+    option->capture_default_str();
+    if (!option->get_default_str().empty()) option->clear();
+  }
   std::ofstream out(run.file("config.toml"));
   out << app.config_to_str(/*default_also=*/true, /*write_description=*/false);
 }

@@ -28,8 +28,9 @@ CLI::Validator positive();
 CLI::Validator non_negative();
 
 
-// Writes the resolved configuration (every configurable flag, defaults included) to <run>/config.toml.
-void write_config(const RunDir& run, const CLI::App& app);
+// Writes the resolved configuration (every configurable flag, defaults included, each algorithm-dependent one at
+// the value the run uses) to <run>/config.toml.
+void write_config(const RunDir& run, CLI::App& app);
 
 // Turns SIGINT and SIGTERM into a flag the process's loop polls; call once, after setup that may not be cut short.
 const std::atomic<bool>& stop_on_signals();

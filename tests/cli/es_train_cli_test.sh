@@ -40,11 +40,22 @@ wait "$busy"
 paper="$(dirname "${BASH_SOURCE[0]}")/../../bench/td3-paper.toml"
 if "$program" --config "$paper" --start-steps 500 --steps 600 --eval-every 300 --eval-episodes 1 --threads 1 \
     --run-dir "$tmp/paper" >/dev/null 2>&1; then
-  for key in 'hidden=\[400, 300\]' 'actor-lr=1e-3' 'critic-lr=1e-3' 'batch-size=100' 'start-steps=500'; do
+  for key in 'hidden="\[400,300\]"' 'actor-lr=0.001' 'critic-lr=0.001' 'batch-size=100' 'start-steps=500'; do
     grep -qx "$key" "$tmp/paper/config.toml" || fail_check "td3-paper.toml run: config.toml lacks $key"
   done
 else
   fail_check "es-train --config bench/td3-paper.toml failed"
+fi
+
+# config.toml records the values a run resolved, not the "algorithm's default" sentinels it was given.
+if "$program" --algo redq --steps 300 --eval-every 300 --eval-episodes 1 --threads 1 --run-dir "$tmp/redq" \
+    >/dev/null 2>&1; then
+  for key in 'critics=10' 'utd=20' 'policy-delay=20' 'target-subset=2' 'es-alpha=0' 'start-steps=5000' \
+      'hidden="\[256,256\]"'; do
+    grep -qx "$key" "$tmp/redq/config.toml" || fail_check "redq run: config.toml lacks $key"
+  done
+else
+  fail_check "es-train --algo redq (a start-phase run) failed"
 fi
 
 if ! "$program" --help | grep -q -- "--es-alpha.*0.2"; then
