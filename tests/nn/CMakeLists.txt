@@ -2,6 +2,7 @@ es_add_test(nn_test
   SOURCES
     activation_test.cc
     adam_test.cc
+    flush_denormals_test.cc
     gemm_test.cc
     loss_test.cc
     mlp_test.cc

@@ -112,6 +112,19 @@ TEST(Adam, MinimizesAQuadratic) {
   EXPECT_LT((p.cast<double>() - c).cwiseAbs().maxCoeff(), 1e-2);
 }
 
+// A gradient of 1e-37 makes m = 1e-38, below FLT_MIN: flushed to 0, so a parameter at 0 stays there (unflushed, it
+// would move by lr · 1e-38 / eps ≈ 1e-33). Normal values beside it update as the reference does.
+TEST(Adam, FlushesASubnormalFirstMomentToZero) {
+  Adam adam(2, AdamConfig{.lr = 1e-3f});
+  Vector p = Vector::Zero(2), g(2);
+  g << 1e-37f, 0.5f;
+  adam.step(p, g);
+  EXPECT_EQ(adam.first_moment()[0], 0.0f);
+  EXPECT_EQ(p[0], 0.0f);
+  EXPECT_FLOAT_EQ(adam.first_moment()[1], 0.05f);
+  EXPECT_NEAR(p[1], -1e-3f, 1e-8);
+}
+
 TEST(Adam, RejectsWrongSizes) {
   Adam adam(4);
   Vector p(4), g(3);
