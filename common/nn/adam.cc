@@ -58,7 +58,7 @@ void Adam::step(Eigen::Ref<Vector> params, const Eigen::Ref<const Vector>& grads
                        .sqrt_correction2 = sqrt_correction2,
                        .eps = config_.eps};
   // A parameter whose gradient stays zero (a dead ReLU's weights) has m decay by β1 a step into subnormals, where
-  // each operation on it costs an assist on Intel cores (17 % of a TD3 update there). Flushed, m is 0 below
+  // each operation on it costs an assist on Intel cores (18 % of es-train's time there). Flushed, m is 0 below
   // FLT_MIN, and θ moves the same: step_size · m / (sqrt(v) + eps) would be far below θ's last bit.
   const ScopedFlushDenormals flush;
   // One pass over the four arrays: the update is bound by their memory traffic.

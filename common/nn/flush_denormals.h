@@ -8,8 +8,8 @@
 namespace es::nn {
 
 // Sets the thread's flush-to-zero and denormals-are-zero modes (x86 MXCSR) and restores the previous modes on
-// exit. Intel cores take a microcode assist, hundreds of cycles, on each arithmetic operation with a subnormal
-// operand or result; a value below FLT_MIN (1.2e-38) is then read and written as 0. Elsewhere it does nothing.
+// exit. Intel cores take a slow microcode assist on each arithmetic operation with a subnormal operand or
+// result. Within the scope a value below FLT_MIN (1.2e-38) reads and writes as 0. Off x86 it does nothing.
 class ScopedFlushDenormals {
  public:
 #if defined(__SSE__)
