@@ -36,27 +36,29 @@ kill -0 "$busy" 2>/dev/null || fail_check "the running es-train died when a seco
 kill -INT "$busy"
 wait "$busy"
 
+# Runs a short es-train into $tmp/NAME and checks that its config.toml holds each KEY line (a grep -x pattern).
+# Usage: expect_config NAME "KEY ..." <es-train flags>
+expect_config() {
+  local name=$1 keys=$2
+  shift 2
+  if "$program" "$@" --eval-episodes 1 --threads 1 --run-dir "$tmp/$name" >/dev/null 2>&1; then
+    local key
+    for key in $keys; do  # split on spaces; a key's brackets are escaped, so no file name can match them
+      grep -qx "$key" "$tmp/$name/config.toml" || fail_check "$name run: config.toml lacks $key"
+    done
+  else
+    fail_check "es-train $* failed"
+  fi
+}
+
 # bench/td3-paper.toml sets the TD3 paper's settings, and a flag given beside it wins over the file.
 paper="$(dirname "${BASH_SOURCE[0]}")/../../bench/td3-paper.toml"
-if "$program" --config "$paper" --start-steps 500 --steps 600 --eval-every 300 --eval-episodes 1 --threads 1 \
-    --run-dir "$tmp/paper" >/dev/null 2>&1; then
-  for key in 'hidden="\[400,300\]"' 'actor-lr=0.001' 'critic-lr=0.001' 'batch-size=100' 'start-steps=500'; do
-    grep -qx "$key" "$tmp/paper/config.toml" || fail_check "td3-paper.toml run: config.toml lacks $key"
-  done
-else
-  fail_check "es-train --config bench/td3-paper.toml failed"
-fi
-
+expect_config paper 'hidden="\[400,300\]" actor-lr=0.001 critic-lr=0.001 batch-size=100 start-steps=500' \
+  --config "$paper" --start-steps 500 --steps 600 --eval-every 300
 # config.toml records the values a run resolved, not the "algorithm's default" sentinels it was given.
-if "$program" --algo redq --steps 300 --eval-every 300 --eval-episodes 1 --threads 1 --run-dir "$tmp/redq" \
-    >/dev/null 2>&1; then
-  for key in 'critics=10' 'utd=20' 'policy-delay=20' 'target-subset=2' 'es-alpha=0' 'start-steps=5000' \
-      'hidden="\[256,256\]"'; do
-    grep -qx "$key" "$tmp/redq/config.toml" || fail_check "redq run: config.toml lacks $key"
-  done
-else
-  fail_check "es-train --algo redq (a start-phase run) failed"
-fi
+expect_config redq \
+  'critics=10 utd=20 policy-delay=20 target-subset=2 es-alpha=0 start-steps=5000 hidden="\[256,256\]"' \
+  --algo redq --steps 300 --eval-every 300
 
 if ! "$program" --help | grep -q -- "--es-alpha.*0.2"; then
   echo "FAIL: --help does not list --es-alpha with its default"
