@@ -1,6 +1,7 @@
 add_library(es_env STATIC
   env.cc
   mujoco_env.cc
+  physics_reset.cc
   hopper.cc
   walker2d.cc
   half_cheetah.cc

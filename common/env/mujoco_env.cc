@@ -11,6 +11,8 @@
 #include <mutex>
 #include <stdexcept>
 
+#include "common/env/physics_reset.h"
+
 #ifndef ES_ENV_DEFAULT_MODEL_DIR
 #error "ES_ENV_DEFAULT_MODEL_DIR must be defined by the build (common/env/CMakeLists.txt)"
 #endif
@@ -141,7 +143,7 @@ void MujocoEnv::reset(Rng& rng, std::span<double> obs) {
   check_obs_size(obs);
   const mjModel* m = model_.get();
   mjData* d = data_.get();
-  mj_resetData(m, d);
+  reset_physics(m, d);
   // Same draw order as Gym: all qpos noise, then all qvel noise.
   const double s = reset_noise_scale_;
   for (int i = 0; i < m->nq; ++i) d->qpos[i] = m->qpos0[i] + rng.uniform(-s, s);

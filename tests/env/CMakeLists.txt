@@ -9,5 +9,6 @@ es_add_test(env_test
     all_tasks_test.cc
     env_api_test.cc
     no_alloc_test.cc
+    physics_reset_test.cc
   LIBS es_env
 )
