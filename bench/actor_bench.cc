@@ -1,19 +1,24 @@
 // actor_bench: env steps/s of the real ActorLoop (policy inference, exploration noise, batching; a sink that
-// drops the batches) next to a raw MuJoCo rollout of the same model, for each --env. The raw rollout is plain
-// MuJoCo 2.2.2: mj_loadXML on our model file, uniform random controls in the ctrlrange, the env's frame skip,
-// qpos and qvel copied into an observation buffer — the physics an actor cannot avoid, and nothing else. It
-// restarts (mj_resetData + mj_forward) as often as the actor's episodes end, measured while the actor warms up:
-// a fallen Humanoid lying in contact costs more per step than a standing one, so a raw rollout that never
-// resets would measure another state distribution. The controls matter as much (an untrained policy's nearly
-// constant actions make other contacts than uniform random ones), so a third mode, raw_actor_trajectories, steps
-// the actor's own trajectories again — the states its episodes started from and the controls it applied, as
-// recorded while it warmed up — with the physics alone: exactly the work an actor cannot avoid. Rounds interleave
-// the modes; one JSON line per env, mode and round. With --envs N the actor steps N envs in turn, acting for all of
-// them in one batched forward pass (es-actor's --envs); its rates count env steps, and its trajectories from every
-// env are replayed.
-// With --replay (one env), a fourth mode, actor_sent, steps the same ActorLoop into es-actor's ReplaySink, sending
-// every batch over ZeroMQ to the es-replay there and reading its acks: es-actor's loop less its weight polling,
-// timed in the same rounds as the raw rollouts, so a change in the machine's speed hits every mode alike.
+// drops the batches) next to raw MuJoCo stepping the same model, for each --env. Raw is plain MuJoCo 2.2.2:
+// mj_loadXML on our model file, the env's frame skip, qpos and qvel copied into an observation buffer, plain
+// MuJoCo's reset (mj_resetData; the envs' reset_physics skips its zeroing of the constraint scratch). Two raw modes:
+//   raw                     uniform random controls in the ctrlrange, restarting as often as the actor's episodes
+//                           ended while it warmed up (a fallen Humanoid lying in contact costs more per step than a
+//                           standing one, so a rollout that never resets would measure another state distribution);
+//   raw_actor_trajectories  exactly the steps the actor took in this round's timed windows, again: each piece of
+//                           them (from a window's start, or an episode's reset, to its end) from its recorded
+//                           integration state with its recorded controls, each checked to end in the actor's env's
+//                           state bit for bit. The work an actor cannot avoid: the controls matter (an untrained
+//                           policy's nearly constant actions make other contacts than uniform random ones).
+// Rounds interleave the modes; one JSON line per env, mode and round. With --envs N the actor steps N envs in turn,
+// acting for all of them in one batched forward pass (es-actor's --envs); its rates count env steps.
+// With --replay (one env), actor_sent steps the same ActorLoop into es-actor's ReplaySink, sending every batch over
+// ZeroMQ to the es-replay there and reading its acks: es-actor's loop less its weight polling. Its steps are
+// replayed too.
+// With --policy (one env), every mode runs twice in each round: acting with a freshly initialized policy, and with a
+// trained one (a run's policy.bin). The two make different physics: an untrained TD3 policy's nearly constant
+// actions hold a HalfCheetah on the ground in two contacts and fell a Hopper within 30 steps, where a trained one
+// runs; each JSON line names its "policy", "fresh" or "trained".
 
 #include <mujoco/mujoco.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
@@ -22,14 +27,17 @@
 
 #include <algorithm>
 #include <atomic>
+#include <iterator>
 #include <chrono>
 #include <map>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "actor/actor_loop.h"
 #include "actor/replay_sink.h"
 #include "bench/bench_util.h"
+#include "common/policy_file.h"
 #include "common/env/mujoco_env.h"
 #include "learner/agent_factory.h"
 #include "learner/train_config.h"
@@ -41,105 +49,126 @@ const std::map<std::string, std::string> kModelFiles = {{"Hopper-v2", "hopper.xm
                                                         {"HalfCheetah-v2", "half_cheetah.xml"},
                                                         {"Ant-v2", "ant.xml"},
                                                         {"Humanoid-v2", "humanoid.xml"}};
-// What an actor did with its env: each episode's start state (qpos, qvel) and the controls of its steps.
-struct Trajectories {
-  struct Episode {
-    std::vector<double> qpos, qvel, controls;  // controls: nu per step
-  };
-  std::vector<Episode> episodes;
+// MuJoCo's integration state: what the next mj_step reads, so restoring it continues a simulation bit for bit.
+std::vector<double> physics_state(const mjModel* m, const mjData* d) {
+  std::vector<double> state{d->time};
+  state.insert(state.end(), d->qpos, d->qpos + m->nq);
+  state.insert(state.end(), d->qvel, d->qvel + m->nv);
+  state.insert(state.end(), d->act, d->act + m->na);
+  state.insert(state.end(), d->qacc_warmstart, d->qacc_warmstart + m->nv);
+  return state;
+}
+
+// A stretch of what an actor's env simulated: the state it started from (where a timed window began, or where an
+// episode reset), the controls of its steps, and the state it ended in.
+struct Piece {
+  std::vector<double> start, controls, end;  // controls: nu per step
 };
 
-// The actor's env, recording into a Trajectories while `recording` is set.
+// The actor's env, recording pieces between begin_window() and end_window().
 class RecordingEnv final : public es::env::Env {
  public:
-  RecordingEnv(std::unique_ptr<es::env::Env> env, Trajectories* out)
-      : env_(std::move(env)), mujoco_(dynamic_cast<const es::env::MujocoEnv&>(*env_)), out_(out) {}
+  explicit RecordingEnv(std::unique_ptr<es::env::Env> env)
+      : env_(std::move(env)), mujoco_(dynamic_cast<const es::env::MujocoEnv&>(*env_)) {}
   const es::env::EnvSpec& spec() const override { return env_->spec(); }
   void reset(es::Rng& rng, std::span<double> obs) override {
+    if (recording_) close_piece();
     env_->reset(rng, obs);
-    if (!recording) return;
-    const mjData* d = mujoco_.data();
-    const mjModel* m = mujoco_.model();
-    out_->episodes.push_back({.qpos = {d->qpos, d->qpos + m->nq}, .qvel = {d->qvel, d->qvel + m->nv}, .controls = {}});
+    if (recording_) open_piece();
   }
   es::env::StepResult step(std::span<const double> action, std::span<double> obs) override {
-    if (recording && !out_->episodes.empty())
-      out_->episodes.back().controls.insert(out_->episodes.back().controls.end(), action.begin(), action.end());
+    if (recording_) pieces_.back().controls.insert(pieces_.back().controls.end(), action.begin(), action.end());
     return env_->step(action, obs);
   }
   const es::env::MujocoEnv& mujoco() const { return mujoco_; }
-  bool recording = false;
+  // Reserves room for `steps` steps, so the timed window does not grow the controls of its first piece.
+  void begin_window(int64_t steps) {
+    recording_ = true;
+    open_piece();
+    pieces_.back().controls.reserve(static_cast<size_t>(steps * mujoco_.model()->nu));
+  }
+  void end_window() {
+    close_piece();
+    recording_ = false;
+  }
+  std::vector<Piece> take_pieces() { return std::exchange(pieces_, {}); }
 
  private:
+  void open_piece() { pieces_.push_back({.start = physics_state(mujoco_.model(), mujoco_.data()), .controls = {}, .end = {}}); }
+  void close_piece() { pieces_.back().end = physics_state(mujoco_.model(), mujoco_.data()); }
+
   std::unique_ptr<es::env::Env> env_;
   const es::env::MujocoEnv& mujoco_;
-  Trajectories* out_;
+  bool recording_ = false;
+  std::vector<Piece> pieces_;
 };
 
-class RawRollout {
+// Plain MuJoCo 2.2.2 on one mjData: the model file loaded with mj_loadXML, the env's frame skip, qpos and qvel
+// copied into an observation buffer after each step.
+class RawSimulation {
  public:
-  // Random controls, restarting from the model's initial state every episode_steps steps; or, with trajectories,
-  // their controls from their start states, one episode after another.
-  RawRollout(const std::string& path, int frame_skip, int64_t episode_steps, const Trajectories* trajectories = nullptr)
-      : frame_skip_(frame_skip), episode_steps_(episode_steps), trajectories_(trajectories) {
+  RawSimulation(const std::string& path, int frame_skip) : frame_skip_(frame_skip) {
     char error[1024] = "";
     model_ = mj_loadXML(path.c_str(), nullptr, error, sizeof error);
     if (model_ == nullptr) throw std::runtime_error("cannot load " + path + ": " + error);
     data_ = mj_makeData(model_);
     obs_.resize(static_cast<size_t>(model_->nq + model_->nv));
-    reset();
   }
-  RawRollout(const RawRollout&) = delete;
-  RawRollout& operator=(const RawRollout&) = delete;
-  ~RawRollout() {
+  RawSimulation(const RawSimulation&) = delete;
+  RawSimulation& operator=(const RawSimulation&) = delete;
+  ~RawSimulation() {
     mj_deleteData(data_);
     mj_deleteModel(model_);
   }
 
-  void step() {
-    if (trajectories_) {
-      const std::vector<double>& controls = trajectories_->episodes[episode_].controls;
-      std::copy_n(controls.begin() + steps_ * model_->nu, model_->nu, data_->ctrl);
-    } else {
-      for (int i = 0; i < model_->nu; ++i) {
-        const double* range = model_->actuator_ctrlrange + 2 * i;
-        data_->ctrl[i] = rng_.uniform(range[0], range[1]);
-      }
+  // Uniform random controls in the ctrlrange, restarting from the model's initial state (plain MuJoCo's reset:
+  // mj_resetData, mj_forward) every episode_steps steps.
+  void random_step(int64_t episode_steps) {
+    for (int i = 0; i < model_->nu; ++i) {
+      const double* range = model_->actuator_ctrlrange + 2 * i;
+      data_->ctrl[i] = rng_.uniform(range[0], range[1]);
     }
-    for (int i = 0; i < frame_skip_; ++i) mj_step(model_, data_);
-    std::copy(data_->qpos, data_->qpos + model_->nq, obs_.begin());
-    std::copy(data_->qvel, data_->qvel + model_->nv, obs_.begin() + model_->nq);
-    if (++steps_ == episode_length()) {
-      if (trajectories_) episode_ = (episode_ + 1) % trajectories_->episodes.size();
-      reset();
+    advance();
+    if (++steps_ >= episode_steps) {
+      mj_resetData(model_, data_);
+      mj_forward(model_, data_);
+      steps_ = 0;
     }
+  }
+  // Steps a piece again from its start state; throws unless it ends exactly where the actor's env did.
+  void replay(const Piece& piece) {
+    mj_resetData(model_, data_);
+    const double* x = piece.start.data();
+    auto take = [&x](mjtNum* field, int n) {
+      std::copy_n(x, n, field);
+      x += n;
+    };
+    data_->time = *x++;
+    take(data_->qpos, model_->nq);
+    take(data_->qvel, model_->nv);
+    take(data_->act, model_->na);
+    take(data_->qacc_warmstart, model_->nv);  // no mj_forward: it would overwrite the warm start mj_step begins from
+    for (size_t k = 0; k < piece.controls.size(); k += static_cast<size_t>(model_->nu)) {
+      std::copy_n(piece.controls.begin() + static_cast<std::ptrdiff_t>(k), model_->nu, data_->ctrl);
+      advance();
+    }
+    if (physics_state(model_, data_) != piece.end)
+      throw std::logic_error("a replayed piece did not end where the actor's env did: the replay is not its physics");
   }
 
  private:
-  int64_t episode_length() const {
-    return trajectories_ ? static_cast<int64_t>(trajectories_->episodes[episode_].controls.size()) / model_->nu
-                         : episode_steps_;
-  }
-  void reset() {
-    mj_resetData(model_, data_);
-    if (trajectories_) {
-      const Trajectories::Episode& e = trajectories_->episodes[episode_];
-      std::copy(e.qpos.begin(), e.qpos.end(), data_->qpos);
-      std::copy(e.qvel.begin(), e.qvel.end(), data_->qvel);
-    }
-    mj_forward(model_, data_);
-    steps_ = 0;
+  void advance() {
+    for (int i = 0; i < frame_skip_; ++i) mj_step(model_, data_);
+    std::copy(data_->qpos, data_->qpos + model_->nq, obs_.begin());
+    std::copy(data_->qvel, data_->qvel + model_->nv, obs_.begin() + model_->nq);
   }
 
   mjModel* model_ = nullptr;
   mjData* data_ = nullptr;
   int frame_skip_;
-  int64_t episode_steps_;
-  const Trajectories* trajectories_;
-  size_t episode_ = 0;
   es::Rng rng_{0};
   std::vector<double> obs_;
-  int64_t steps_ = 0;  // into the episode
+  int64_t steps_ = 0;  // into the random episode
 };
 
 // Hands the actor one set of weights, version 1, so it acts with the policy (inference + noise) from step one.
@@ -179,46 +208,63 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--envs", num_envs, "Envs the actor steps in turn, one batched forward pass per round (es-actor's "
                  "--envs)")->capture_default_str()->check(CLI::Range(1, 256));
+  std::string policy_path;
+  app.add_option("--policy", policy_path, "A run's checkpoints/policy.bin (one --env): time the actor acting with it "
+                 "too, in the same rounds as with a freshly initialized policy")->check(CLI::ExistingFile);
   std::string replay;
   app.add_option("--replay", replay, "es-replay's actor endpoint: also time the actor sending there (one --env)");
   CLI11_PARSE(app, argc, argv);
   try {
     if (!replay.empty() && envs.size() != 1) throw std::invalid_argument("--replay takes exactly one --env");
+    if (!policy_path.empty() && envs.size() != 1) throw std::invalid_argument("--policy takes exactly one --env");
     zmq::context_t context(1);
     std::atomic<bool> stop{false};
     std::unique_ptr<es::ReplaySink> replay_sink;
     struct Setup {
       std::string env;
-      std::vector<Trajectories> recorded;  // per env of the actor
-      std::unique_ptr<Trajectories> trajectories;  // all of them, to replay
-      std::unique_ptr<RawRollout> raw, replayed;
+      const char* policy;  // "fresh" or "trained"
+      std::vector<RecordingEnv*> recorders;  // the actor's envs
+      std::unique_ptr<RawSimulation> raw, replay;
       std::unique_ptr<es::ActorLoop> actor;
-      int64_t raw_n = 0, replayed_n = 0, actor_n = 0;
+      int64_t raw_n = 0, actor_n = 0, episode_steps = 0;
     };
     std::vector<Setup> setups;
     NullSink sink;
+    std::vector<std::pair<std::string, std::string>> cases;  // env id, policy file ("": freshly initialized)
     for (const std::string& id : envs) {
+      cases.emplace_back(id, "");
+      if (!policy_path.empty()) cases.emplace_back(id, policy_path);
+    }
+    for (const auto& [id, policy_file] : cases) {
       if (!kModelFiles.contains(id)) throw std::invalid_argument("--env " + id + ": no model file known");
       es::TrainConfig config;  // TD3's defaults: a deterministic 256-256 policy with Gaussian exploration noise
       config.env = id;
       es::finalize(config);
-      Setup s{.env = id, .recorded = std::vector<Trajectories>(static_cast<size_t>(num_envs))};
+      Setup s{.env = id, .policy = policy_file.empty() ? "fresh" : "trained"};
       std::vector<std::unique_ptr<es::env::Env>> actor_envs;
-      std::vector<RecordingEnv*> recorders;
-      for (Trajectories& t : s.recorded) {
-        auto env = std::make_unique<RecordingEnv>(es::env::make_env(id, es::env_options(config)), &t);
-        env->recording = true;  // from the first episode on, which the ActorLoop begins now
-        recorders.push_back(env.get());
+      for (int e = 0; e < num_envs; ++e) {
+        auto env = std::make_unique<RecordingEnv>(es::env::make_env(id, es::env_options(config)));
+        s.recorders.push_back(env.get());
         actor_envs.push_back(std::move(env));
       }
       const es::env::EnvSpec spec = actor_envs.front()->spec();
       const es::ActionBox box(spec.action_low, spec.action_high);
       const auto agent = es::make_agent(config, spec.obs_dim, box);
+      es::Policy policy = es::make_policy(*agent, box);
+      if (!policy_file.empty()) {
+        es::PolicyFile trained = es::read_policy_file(policy_file);
+        if (trained.env_id != id) throw std::invalid_argument(policy_file + " acts in " + trained.env_id + ", not " + id);
+        if (trained.policy.num_params() != policy.num_params())
+          throw std::invalid_argument(policy_file + " has " + std::to_string(trained.policy.num_params()) +
+                                      " parameters, the fresh policy " + std::to_string(policy.num_params()) +
+                                      ": their inference would cost differently");
+        policy = std::move(trained.policy);
+      }
       es::ExplorationConfig exploration = config.exploration;
       exploration.start_steps = 0;
-      s.actor = std::make_unique<es::ActorLoop>(std::move(actor_envs), es::make_policy(*agent, box), exploration,
+      FixedWeights weights(policy.params());
+      s.actor = std::make_unique<es::ActorLoop>(std::move(actor_envs), std::move(policy), exploration,
                                                 /*seed=*/1, transitions_per_message);
-      FixedWeights weights(agent->policy_params());
       s.actor->sync(weights);
       int64_t episodes = 0, steps_in_episodes = 0;
       auto act = [&] {
@@ -228,7 +274,7 @@ int main(int argc, char** argv) {
         steps_in_episodes = s.actor->steps();
       };
       s.actor_n = es::bench::calibrate(act, seconds);
-      if (!replay.empty()) {
+      if (!replay.empty() && !replay_sink) {
         replay_sink = std::make_unique<es::ReplaySink>(
             context, replay,
             es::wire::Identity{.role = es::wire::ROLE_ACTOR, .peer_id = "bench-actor", .env_id = id,
@@ -236,52 +282,53 @@ int main(int argc, char** argv) {
             es::ReplaySinkOptions{.envs = num_envs}, spdlog::stderr_color_mt("bench-actor"), stop);
         replay_sink->connect(kConnectWaitS);  // es-actor waits without limit by default; a benchmark does not
         replay_sink->set_policy_version(1);
+      }
+      if (replay_sink) {
         auto send = [&] { s.actor->step(*replay_sink); };
         es::bench::calibrate(send, seconds);  // past the connection's first-message costs
       }
-      s.trajectories = std::make_unique<Trajectories>();
-      for (size_t e = 0; e < s.recorded.size(); ++e) {
-        recorders[e]->recording = false;
-        std::vector<Trajectories::Episode>& episodes_of_env = s.recorded[e].episodes;
-        // The episode running at the end is cut short: replayed, it would restart sooner than the actor's do.
-        if (episodes_of_env.size() > 1) episodes_of_env.pop_back();
-        for (auto& episode : episodes_of_env) s.trajectories->episodes.push_back(std::move(episode));
-      }
-      const int64_t episode_steps =
-          episodes > 0 ? std::max<int64_t>(1, steps_in_episodes / episodes) : s.actor->steps();
+      s.episode_steps = episodes > 0 ? std::max<int64_t>(1, steps_in_episodes / episodes) : s.actor->steps();
       const std::string model = es::env::model_path(es::env_options(config), kModelFiles.at(id));
-      const int frame_skip = recorders.front()->mujoco().frame_skip();
-      s.raw = std::make_unique<RawRollout>(model, frame_skip, episode_steps);
-      s.replayed = std::make_unique<RawRollout>(model, frame_skip, episode_steps, s.trajectories.get());
-      auto raw = [&] { s.raw->step(); };
-      auto replayed = [&] { s.replayed->step(); };
+      const int frame_skip = s.recorders.front()->mujoco().frame_skip();
+      s.raw = std::make_unique<RawSimulation>(model, frame_skip);
+      s.replay = std::make_unique<RawSimulation>(model, frame_skip);
+      auto raw = [&] { s.raw->random_step(s.episode_steps); };
       s.raw_n = es::bench::calibrate(raw, seconds);
-      s.replayed_n = es::bench::calibrate(replayed, seconds);
-      es::bench::JsonLine().add("env", id).add("mode", "episode_steps").add("steps", episode_steps).print();
+      es::bench::JsonLine()
+          .add("env", id)
+          .add("policy", s.policy)
+          .add("mode", "episode_steps")
+          .add("steps", s.episode_steps)
+          .print();
       setups.push_back(std::move(s));
     }
     for (int round = 0; round < repeats; ++round) {
       for (Setup& s : setups) {
-        auto raw = [&] { s.raw->step(); };
-        auto replayed = [&] { s.replayed->step(); };
-        auto act = [&] { s.actor->step(sink); };  // es-actor's loop, less its weight polling
-        const double raw_rate = static_cast<double>(s.raw_n) / es::bench::time_loop(raw, s.raw_n);
-        const double replayed_rate = static_cast<double>(s.replayed_n) / es::bench::time_loop(replayed, s.replayed_n);
+        auto print = [&](const char* mode, double rate) {
+          es::bench::JsonLine().add("env", s.env).add("policy", s.policy).add("mode", mode).add("steps_per_s", rate).print();
+        };
         // One actor step is a round: one env step in each env.
         const double actor_steps = static_cast<double>(s.actor_n * num_envs);
-        const double actor_rate = actor_steps / es::bench::time_loop(act, s.actor_n);
-        es::bench::JsonLine().add("env", s.env).add("mode", "raw").add("steps_per_s", raw_rate).print();
-        es::bench::JsonLine()
-            .add("env", s.env)
-            .add("mode", "raw_actor_trajectories")
-            .add("steps_per_s", replayed_rate)
-            .print();
-        es::bench::JsonLine().add("env", s.env).add("mode", "actor_noop").add("steps_per_s", actor_rate).print();
-        if (replay_sink) {
-          auto send = [&] { s.actor->step(*replay_sink); };
-          const double sent_rate = actor_steps / es::bench::time_loop(send, s.actor_n);
-          es::bench::JsonLine().add("env", s.env).add("mode", "actor_sent").add("steps_per_s", sent_rate).print();
-        }
+        auto timed_window = [&](es::TransitionSink& to) {
+          for (RecordingEnv* r : s.recorders) r->begin_window(s.actor_n);
+          auto act = [&] { s.actor->step(to); };  // es-actor's loop, less its weight polling
+          const double rate = actor_steps / es::bench::time_loop(act, s.actor_n);
+          for (RecordingEnv* r : s.recorders) r->end_window();
+          return rate;
+        };
+        auto raw = [&] { s.raw->random_step(s.episode_steps); };
+        print("raw", static_cast<double>(s.raw_n) / es::bench::time_loop(raw, s.raw_n));
+        const double noop_rate = timed_window(sink);
+        const double sent_rate = replay_sink ? timed_window(*replay_sink) : 0.0;
+        // The physics of exactly the steps the actor just took, in its windows of this round.
+        std::vector<Piece> pieces;
+        for (RecordingEnv* r : s.recorders) std::ranges::move(r->take_pieces(), std::back_inserter(pieces));
+        const auto start = es::bench::Clock::now();
+        for (const Piece& piece : pieces) s.replay->replay(piece);
+        const double replay_s = es::bench::seconds_since(start);
+        print("raw_actor_trajectories", actor_steps * (replay_sink ? 2 : 1) / replay_s);
+        print("actor_noop", noop_rate);
+        if (replay_sink) print("actor_sent", sent_rate);
       }
     }
     return 0;

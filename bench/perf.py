@@ -9,7 +9,9 @@ Sections (each figure is a median of several repeats, or of several windows of o
   es        ES overhead: TD3 at α = 0.2 vs α = 0, same K (short runs alternating in one process, paired)
   actor     ActorLoop env steps/s (bench/actor_bench), into a no-op sink and sending through es-actor's ReplaySink
             to a real es-replay, in the same rounds as raw MuJoCo rollouts of the same model (random controls, and
-            the actor's own recorded ones); with 1 and 4 envs per actor (es-actor --envs)
+            the actor's own recorded ones); with 1 and 4 envs per actor (es-actor --envs); acting with a freshly
+            initialized policy and with a trained one (bench/policies/, from es-train runs), whose controls make
+            other physics
   replay    es-replay over loopback: ingest with 1/2/4 connections, learner sampling, p50/p99 latency of a
             256-batch, bytes per stored transition
   e2e       deploy/es-launch with 1 and 2 actors: env steps/s, updates/s, weight lag (from fleet.csv)
@@ -43,7 +45,7 @@ PEER_PYTHON = "/usr/bin/python3"  # Debian's, which has python3-torch (a pyenv p
 # Per profile: seconds per timed run and rounds of repeats. quick (≤ 3 min) is for checking the harness; full
 # (≤ 15 min) is the measurement.
 PROFILES = {
-    "full": {"learner_s": 0.6, "rounds": 5, "peer2_rounds": 3, "es_s": 0.1, "es_pairs": 12, "actor_s": 1.0,
+    "full": {"learner_s": 0.6, "rounds": 5, "peer2_rounds": 3, "es_s": 0.1, "es_pairs": 12, "actor_s": 0.6,
              "replay_s": 1.0, "e2e_s": 60, "train_steps": 35000, "offline_steps": 30000,
              "baseline_steps": {"cql": 600, "mcq": 200}},
     "quick": {"learner_s": 0.25, "rounds": 2, "peer2_rounds": 1, "es_s": 0.1, "es_pairs": 8, "actor_s": 0.3,
@@ -56,6 +58,7 @@ LEARNER_CONFIGS = [("td3", 2), ("td3", 5), ("td3", 10), ("sac", 2)]
 ES_KS = (2, 10)
 ENVS = ["Hopper-v2", "HalfCheetah-v2", "Ant-v2", "Humanoid-v2"]
 ACTOR_ENVS = (1, 4)  # es-actor --envs: one env, and four acting in one batched forward pass
+POLICIES = ("fresh", "trained")  # bench/actor_bench's two policies: freshly initialized, and bench/policies/<env>.bin
 TRAIN_START_STEPS = 25000
 
 # Issue 5's targets.
@@ -249,15 +252,18 @@ def actor(p, tmp):
                      os.path.join(tmp, f"replay-{env}-{envs}.log")):
             lines = run_json([bin_path("bench/actor_bench"), "--env", env, "--envs", str(envs), "--seconds",
                               str(p["actor_s"]), "--repeats", str(p["rounds"]), "--replay",
-                              f"tcp://127.0.0.1:{actor_port}"])
-        rate = {mode: median([l["steps_per_s"] for l in lines if l["mode"] == mode])
-                for mode in ("raw", "raw_actor_trajectories", "actor_noop", "actor_sent")}
-        out.append({"env": env, "envs": envs, "raw_steps_per_s": rate["raw"],
-                    "raw_actor_trajectories_steps_per_s": rate["raw_actor_trajectories"],
-                    "actor_noop_steps_per_s": rate["actor_noop"], "actor_sent_steps_per_s": rate["actor_sent"],
-                    "sent_ratio": rate["actor_sent"] / rate["raw"],
-                    "sent_ratio_same_controls": rate["actor_sent"] / rate["raw_actor_trajectories"],
-                    "raw_episode_steps": next(l["steps"] for l in lines if l["mode"] == "episode_steps")})
+                              f"tcp://127.0.0.1:{actor_port}", "--policy",
+                              os.path.join(ROOT, "bench", "policies", f"{env}.bin")])
+        for policy in POLICIES:
+            mine = [l for l in lines if l["policy"] == policy]
+            rate = {mode: median([l["steps_per_s"] for l in mine if l["mode"] == mode])
+                    for mode in ("raw", "raw_actor_trajectories", "actor_noop", "actor_sent")}
+            out.append({"env": env, "envs": envs, "policy": policy, "raw_steps_per_s": rate["raw"],
+                        "raw_actor_trajectories_steps_per_s": rate["raw_actor_trajectories"],
+                        "actor_noop_steps_per_s": rate["actor_noop"], "actor_sent_steps_per_s": rate["actor_sent"],
+                        "sent_ratio": rate["actor_sent"] / rate["raw"],
+                        "sent_ratio_same_controls": rate["actor_sent"] / rate["raw_actor_trajectories"],
+                        "raw_episode_steps": next(l["steps"] for l in mine if l["mode"] == "episode_steps")})
     return out
 
 
@@ -424,17 +430,20 @@ def report(info, profile, res):
                          check(f"ES overhead K={e['critics']}", f"{100 * e['overhead']:+.2f} %", "<=1 %",
                                e["overhead"] <= ES_OVERHEAD_MAX))
     if "actor" in res:
-        lines += ["", "Actor env steps/s vs a raw MuJoCo rollout (frame skip, obs copy, resets at the actor's episode "
-                  "length): 'raw' with uniform random controls, 'raw same' stepping the actor's own recorded start "
-                  "states and controls (the physics the actor cannot avoid)",
-                  f"  {'env':<16}{'envs':>5}{'raw':>9}{'raw same':>10}{'ActorLoop':>11}{'sending to es-replay':>22}"
-                  f"{'/raw':>7}{'/same':>7}"]
+        lines += ["", "Actor env steps/s vs raw MuJoCo (frame skip, obs copy): 'raw' with uniform random controls, "
+                  "resetting at the actor's mean episode length; 'raw same' stepping again exactly the steps the actor "
+                  "took in the round, from their recorded states with their controls (the physics the actor cannot "
+                  "avoid, checked bit for bit); the actor acting with a freshly initialized policy, or a trained one "
+                  "(bench/policies/)",
+                  f"  {'env':<16}{'envs':>5}{'policy':>8}{'episode':>8}{'raw':>9}{'raw same':>10}{'ActorLoop':>11}"
+                  f"{'sending to es-replay':>22}{'/raw':>7}{'/same':>7}"]
         for a in res["actor"]:
-            lines.append(f"  {a['env']:<16}{a['envs']:>5}{a['raw_steps_per_s']:>9.0f}"
+            lines.append(f"  {a['env']:<16}{a['envs']:>5}{a['policy']:>8}{a['raw_episode_steps']:>8}"
+                         f"{a['raw_steps_per_s']:>9.0f}"
                          f"{a['raw_actor_trajectories_steps_per_s']:>10.0f}"
                          f"{a['actor_noop_steps_per_s']:>11.0f}{a['actor_sent_steps_per_s']:>22.0f}"
                          f"{100 * a['sent_ratio']:>6.0f}%{100 * a['sent_ratio_same_controls']:>6.0f}%  " +
-                         check(f"actor {a['env']}, {a['envs']} env(s) (sending included) / raw",
+                         check(f"actor {a['env']}, {a['envs']} env(s), {a['policy']} policy (sending included) / raw",
                                f"{100 * a['sent_ratio']:.0f} %",
                                ">=90 %", a["sent_ratio"] >= ACTOR_MIN_RATIO))
     if "replay" in res:
