@@ -274,22 +274,25 @@ def replay(p, tmp):
     capacity = 2_000_000
     actor_port, learner_port = free_ports(2)
     bench = bin_path("bench/replay_bench")
-    common = ["--env", env, "--seconds", str(p["replay_s"])]
     ingest, sample, memory_points = [], [], []
     with spawned(replay_cmd(env, actor_port, learner_port, capacity), os.path.join(tmp, "replay.log")) as proc:
         def size_and_rss():
             size = run_json([bench, "sample", "--replay", f"tcp://127.0.0.1:{learner_port}", "--env", env,
                              "--seconds", "0", "--batch-size", "1", "--latency-requests", "1"])[0]["replay_size"]
             return size, rss_bytes(proc.pid)
+        def ingest_run(n, per_message, seconds):
+            return run_json([bench, "ingest", "--replay", f"tcp://127.0.0.1:{actor_port}", "--actors", str(n),
+                             "--transitions-per-message", str(per_message), "--env", env, "--seconds", str(seconds)])
+        # A first fill well below the capacity (one timed ingest alone can fill it), so the slope spans two levels.
+        ingest_run(1, 16, 0.05)
+        memory_points.append(size_and_rss())
         for r in range(p["rounds"]):
             log(f"replay round {r + 1}/{p['rounds']}")
             for per_message in (16, 256):
                 for n in (1, 2, 4):
-                    ingest += run_json([bench, "ingest", "--replay", f"tcp://127.0.0.1:{actor_port}", "--actors",
-                                        str(n), "--transitions-per-message", str(per_message)] + common)
-                    if not memory_points:
-                        memory_points.append(size_and_rss())
-            sample += run_json([bench, "sample", "--replay", f"tcp://127.0.0.1:{learner_port}"] + common)
+                    ingest += ingest_run(n, per_message, p["replay_s"])
+            sample += run_json([bench, "sample", "--replay", f"tcp://127.0.0.1:{learner_port}", "--env", env,
+                                "--seconds", str(p["replay_s"])])
         memory_points.append(size_and_rss())
     (size0, rss0), (size1, rss1) = memory_points
     rows = [{"actors": n, "transitions_per_message": m,
