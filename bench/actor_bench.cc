@@ -268,10 +268,10 @@ int main(int argc, char** argv) {
       s.actor->sync(weights);
       int64_t episodes = 0, steps_in_episodes = 0;
       auto act = [&] {
-        const auto ends = s.actor->step(sink);
-        if (ends.empty()) return;
-        episodes += static_cast<int64_t>(ends.size());
-        steps_in_episodes = s.actor->steps();
+        for (const es::EpisodeEnd& end : s.actor->step(sink)) {
+          ++episodes;
+          steps_in_episodes += end.length;
+        }
       };
       s.actor_n = es::bench::calibrate(act, seconds);
       if (!replay.empty() && !replay_sink) {
@@ -287,7 +287,8 @@ int main(int argc, char** argv) {
         auto send = [&] { s.actor->step(*replay_sink); };
         es::bench::calibrate(send, seconds);  // past the connection's first-message costs
       }
-      s.episode_steps = episodes > 0 ? std::max<int64_t>(1, steps_in_episodes / episodes) : s.actor->steps();
+      // With no episode ended in the warm-up, the time limit: the likeliest end of episodes that long.
+      s.episode_steps = episodes > 0 ? std::max<int64_t>(1, steps_in_episodes / episodes) : spec.max_episode_steps;
       const std::string model = es::env::model_path(es::env_options(config), kModelFiles.at(id));
       const int frame_skip = s.recorders.front()->mujoco().frame_skip();
       s.raw = std::make_unique<RawSimulation>(model, frame_skip);
