@@ -6,6 +6,7 @@
 #include <string_view>
 
 namespace es::env {
+#if mjVERSION_HEADER == 222
 namespace {
 
 // Arrays whose rows are contacts or scalar constraints, or whose columns are constraints: MJDATA_POINTERS names
@@ -29,12 +30,11 @@ void reset_physics(const mjModel* m, mjData* d) {
   d->energy[0] = d->energy[1] = 0;
 
   MJDATA_POINTERS_PREAMBLE(m)
-#define X(type, name, nr, nc)              \
+#define X(type, name, nr, nc)        \
   if (!constraint_scratch(#nr, #nc)) \
     std::memset(d->name, 0, sizeof(type) * static_cast<size_t>(m->nr) * static_cast<size_t>(nc));
   MJDATA_POINTERS
 #undef X
-  (void)njmax;  // named by the preamble for the constraint arrays, which are skipped
 
   std::memcpy(d->qpos, m->qpos0, sizeof(mjtNum) * static_cast<size_t>(m->nq));
   for (int i = 0; i < m->nbody; ++i) {
@@ -44,5 +44,9 @@ void reset_physics(const mjModel* m, mjData* d) {
     std::memcpy(d->mocap_quat + 4 * id, m->body_quat + 4 * i, 4 * sizeof(mjtNum));
   }
 }
+#else
+// The header fields and the buffer layout above are MuJoCo 2.2's; another version resets as it knows how.
+void reset_physics(const mjModel* m, mjData* d) { mj_resetData(m, d); }
+#endif
 
 }  // namespace es::env

@@ -10,7 +10,8 @@ namespace es::env {
 
 // Leaves d as mj_resetData(m, d) would, except the arrays sized by nconmax or njmax, which keep stale values no
 // step reads: the header (stack, counters, warnings, time) cleared, every other array zeroed, qpos = qpos0 and
-// the mocap bodies at their model poses. Allocates nothing.
+// the mocap bodies at their model poses. Allocates nothing. Built against a MuJoCo other than 2.2, whose mjData
+// differs, it is mj_resetData.
 void reset_physics(const mjModel* m, mjData* d);
 
 }  // namespace es::env
