@@ -6,6 +6,11 @@
 // --threads sets the learner's threads (Td3Config::threads, among the shared settings make_agent hands on).
 // threads_effective is what the agent really got: 1 + the threads that building it started, counted in
 // /proc/self/task.
+//
+// --es-target K times the ES target's own work alone, once per update in TD3: penalized_next_value on a K x 256
+// matrix of target values (the std over the K critics, the penalty) next to the plain clipped target that a
+// TD3 without ES computes in its place (the minimum over K). Each round times every K, before the cases' rounds;
+// one JSON line per K and round, in µs per call.
 
 #include <CLI/CLI.hpp>
 
@@ -19,6 +24,7 @@
 #include "bench/bench_util.h"
 #include "common/rng.h"
 #include "learner/agent_factory.h"
+#include "learner/es_target.h"
 #include "learner/train_config.h"
 
 namespace {
@@ -98,12 +104,16 @@ int main(int argc, char** argv) {
   double seconds = 1.0;
   int repeats = 1;
   CLI::App app{"learner_bench: updates/s and GFLOP/s of the es-rl agents on a random batch"};
-  app.add_option("--case", case_texts, "algo:K:obs:act:es_alpha (repeatable)")->required();
+  app.add_option("--case", case_texts, "algo:K:obs:act:es_alpha (repeatable)");
+  std::vector<int> es_target_critics;
+  app.add_option("--es-target", es_target_critics, "K: time the ES target alone for K critics (repeatable)")
+      ->check(CLI::Range(2, 1000));
   app.add_option("--threads", threads, "Threads for the learner")->capture_default_str()->check(CLI::PositiveNumber);
   app.add_option("--seconds", seconds, "Timed seconds per case and round")->capture_default_str();
   app.add_option("--repeats", repeats, "Rounds over all cases")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   try {
+    if (case_texts.empty() && es_target_critics.empty()) throw std::invalid_argument("give --case or --es-target");
     struct Setup {
       Case c;
       std::unique_ptr<es::Agent> agent;
@@ -128,6 +138,46 @@ int main(int argc, char** argv) {
       // Whole policy-delay cycles, so every timed run holds the same share of actor steps.
       const int64_t delay = s.c.config.td3.policy_delay;
       s.n = (es::bench::calibrate(update, seconds) + delay - 1) / delay * delay;
+    }
+    struct EsTargetSetup {
+      int critics;
+      es::Matrix q_next, next_value;
+      int64_t es_n = 0, min_n = 0;
+    };
+    std::vector<EsTargetSetup> es_targets;
+    const es::EsConfig es_config{.alpha = 0.2f};
+    for (const int k : es_target_critics) {
+      constexpr int kBatch = 256;
+      EsTargetSetup t{.critics = k, .q_next = es::Matrix(k, kBatch), .next_value = es::Matrix(1, kBatch)};
+      for (float& x : t.q_next.reshaped()) x = static_cast<float>(rng.normal());
+      es_targets.push_back(std::move(t));
+    }
+    // A sink the compiler cannot see through, so neither computation is optimized away.
+    volatile float kept = 0.0f;
+    auto es_call = [&](EsTargetSetup& t) { kept = kept + es::penalized_next_value(t.q_next, es_config, t.next_value); };
+    auto min_call = [&](EsTargetSetup& t) {
+      t.next_value = t.q_next.colwise().minCoeff();
+      kept = kept + t.next_value(0, 0);
+    };
+    for (EsTargetSetup& t : es_targets) {
+      auto es_fn = [&] { es_call(t); };
+      auto min_fn = [&] { min_call(t); };
+      t.es_n = es::bench::calibrate(es_fn, seconds);
+      t.min_n = es::bench::calibrate(min_fn, seconds);
+    }
+    for (int round = 0; round < repeats; ++round) {
+      for (EsTargetSetup& t : es_targets) {
+        auto es_fn = [&] { es_call(t); };
+        auto min_fn = [&] { min_call(t); };
+        const double es_us = 1e6 * es::bench::time_loop(es_fn, t.es_n) / static_cast<double>(t.es_n);
+        const double min_us = 1e6 * es::bench::time_loop(min_fn, t.min_n) / static_cast<double>(t.min_n);
+        es::bench::JsonLine()
+            .add("es_target_critics", t.critics)
+            .add("batch", static_cast<int64_t>(t.q_next.cols()))
+            .add("es_us", es_us)
+            .add("min_us", min_us)
+            .print();
+      }
     }
     for (int round = 0; round < repeats; ++round) {
       // Serpentine order (odd rounds backwards), so no case always runs right after the same other one.

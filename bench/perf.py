@@ -6,7 +6,10 @@ Sections (each figure is a median of several repeats, or of several windows of o
   learner   updates/s and GFLOP/s of the C++ agents (bench/learner_bench) and of the PyTorch peer
             (bench/torch_peer.py, Debian's python3-torch, best of 1/2 threads and two critic layouts), alternated
             round by round so a change in the machine's load hits both alike; the ratio C++ / peer-best
-  es        ES overhead: TD3 at α = 0.2 vs α = 0, same K (short runs alternating in one process, paired)
+  es        ES overhead: the ES target's own work timed alone (the std over K and the penalty, beyond the plain
+            minimum over K) as a share of the update, the verdict; and TD3 at α = 0.2 vs α = 0, same K (short runs
+            alternating in one process, paired), as the issue words it; α = 0 computes the same std (logged for
+            the paper's Figure 1), so that pair's true difference is nil and it measures the machine's noise
   actor     ActorLoop env steps/s (bench/actor_bench), into a no-op sink and sending through es-actor's ReplaySink
             to a real es-replay, in the same rounds as raw MuJoCo rollouts of the same model (random controls, and
             the actor's own recorded ones); with 1 and 4 envs per actor (es-actor --envs); acting with a freshly
@@ -191,6 +194,8 @@ def learner(p):
             env.update(OMP_NUM_THREADS=str(t), OPENBLAS_NUM_THREADS=str(t))
             samples += [dict(s, impl="torch") for s in run_json(peer + ["--threads", str(t)], env=env)]
         es_samples += run_json(es_cmd)
+    es_target = run_json(cpp + ["--seconds", "0.2", "--repeats", str(p["rounds"])] +
+                         [a for k in ES_KS for a in ("--es-target", str(k))])
 
     def rates(lines, case, **match):
         return [s["updates_per_s"] for s in lines if s["case"] == case and all(s[k] == v for k, v in match.items())]
@@ -222,7 +227,12 @@ def learner(p):
         a, b = rates(es_samples, with_es), rates(es_samples, without)
         ratios = [y / x for x, y in zip(a, b)]  # update time at α = 0.2 over that at α = 0
         quartiles = statistics.quantiles(ratios, n=4)
-        es.append({"algo": "td3", "critics": k, "dims": "Hopper", "pairs": len(ratios), "time_ratio": median(ratios),
+        mine = [t for t in es_target if t["es_target_critics"] == k]
+        es_us, min_us = median([t["es_us"] for t in mine]), median([t["min_us"] for t in mine])
+        es.append({"algo": "td3", "critics": k, "dims": "Hopper", "es_target_us": es_us, "min_target_us": min_us,
+                   # The ES target's work beyond the plain minimum, once per update, over the update's time.
+                   "target_overhead": (es_us - min_us) * 1e-6 * median(a),
+                   "pairs": len(ratios), "time_ratio": median(ratios),
                    "overhead": median(ratios) - 1, "updates_per_s_alpha0": median(b),
                    "updates_per_s_alpha02": median(a),
                    # Half the interquartile range of the pair ratios: how finely this run could tell.
@@ -426,12 +436,17 @@ def report(info, profile, res):
                 row += "  " + check(f"learner {name} C++/peer", f"{c['ratio']:.2f}x", f">={c['target_ratio']:g}x",
                                     c["ratio"] >= c["target_ratio"])
             lines.append(row)
-        lines += ["", "ES overhead: TD3 Hopper, update time at alpha 0.2 / alpha 0 (median of adjacent pairs)"]
+        lines += ["", "ES overhead: TD3 Hopper, batch 256. The ES target's own work (std over K and the penalty, beyond "
+                  "the plain min over K) timed alone, as a share of the update; and the update at alpha 0.2 over alpha "
+                  "0 (median of adjacent pairs), where alpha 0 computes the same std for logging, so it shows noise"]
         for e in L["es_overhead"]:
-            lines.append(f"  K={e['critics']:<3} {e['updates_per_s_alpha0']:8.1f} vs {e['updates_per_s_alpha02']:8.1f} "
-                         f"upd/s  {100 * e['overhead']:+6.2f} % (+-{100 * e['resolution']:.1f} %)  " +
-                         check(f"ES overhead K={e['critics']}", f"{100 * e['overhead']:+.2f} %", "<=1 %",
-                               e["overhead"] <= ES_OVERHEAD_MAX))
+            lines.append(f"  K={e['critics']:<3} ES target {e['es_target_us']:.2f} us, min only {e['min_target_us']:.2f} us: "
+                         f"{100 * e['target_overhead']:+.3f} % of a {1e3 / e['updates_per_s_alpha02']:.2f} ms update  " +
+                         check(f"ES overhead K={e['critics']}", f"{100 * e['target_overhead']:+.3f} %", "<=1 %",
+                               e["target_overhead"] <= ES_OVERHEAD_MAX))
+            lines.append(f"        update at alpha 0.2 vs 0: {e['updates_per_s_alpha02']:.1f} vs "
+                         f"{e['updates_per_s_alpha0']:.1f} upd/s, {100 * e['overhead']:+.2f} % "
+                         f"(+-{100 * e['resolution']:.1f} %)")
     if "actor" in res:
         lines += ["", "Actor env steps/s vs raw MuJoCo (frame skip, obs copy): 'raw' with uniform random controls, "
                   "resetting at the actor's mean episode length; 'raw same' stepping again exactly the steps the actor "
