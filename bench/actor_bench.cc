@@ -1,15 +1,16 @@
 // actor_bench: env steps/s of the real ActorLoop (policy inference, exploration noise, batching; a sink that
-// drops the batches) next to raw MuJoCo stepping the same model, for each --env. Raw is plain MuJoCo 2.2.2:
-// mj_loadXML on our model file, the env's frame skip, qpos and qvel copied into an observation buffer, plain
-// MuJoCo's reset (mj_resetData; the envs' reset_physics skips its zeroing of the constraint scratch). Two raw modes:
-//   raw                     uniform random controls in the ctrlrange, restarting as often as the actor's episodes
-//                           ended while it warmed up (a fallen Humanoid lying in contact costs more per step than a
-//                           standing one, so a rollout that never resets would measure another state distribution);
+// drops the batches) next to raw MuJoCo stepping the same model, for each --env. Raw is MuJoCo 2.2.2 alone:
+// mj_loadXML on our model file, the env's frame skip, qpos and qvel copied into an observation buffer. Two modes:
+//   raw                     uniform random controls in the ctrlrange, restarting with plain MuJoCo's reset
+//                           (mj_resetData, mj_forward) as often as the actor's episodes ended while it warmed up (a
+//                           fallen Humanoid lying in contact costs more per step than a standing one, so a rollout
+//                           that never resets would measure another state distribution);
 //   raw_actor_trajectories  exactly the steps the actor took in this round's timed windows, again: each piece of
 //                           them (from a window's start, or an episode's reset, to its end) from its recorded
 //                           integration state with its recorded controls, each checked to end in the actor's env's
-//                           state bit for bit. The work an actor cannot avoid: the controls matter (an untrained
-//                           policy's nearly constant actions make other contacts than uniform random ones).
+//                           state bit for bit; a piece restarts with the envs' reset_physics. The work an actor
+//                           cannot avoid: the controls matter (an untrained policy's nearly constant actions make
+//                           other contacts than uniform random ones).
 // Rounds interleave the modes; one JSON line per env, mode and round. With --envs N the actor steps N envs in turn,
 // acting for all of them in one batched forward pass (es-actor's --envs); its rates count env steps.
 // With --replay (one env), actor_sent steps the same ActorLoop into es-actor's ReplaySink, sending every batch over
@@ -39,6 +40,7 @@
 #include "bench/bench_util.h"
 #include "common/policy_file.h"
 #include "common/env/mujoco_env.h"
+#include "common/env/physics_reset.h"
 #include "learner/agent_factory.h"
 #include "learner/train_config.h"
 
@@ -135,9 +137,11 @@ class RawSimulation {
       steps_ = 0;
     }
   }
-  // Steps a piece again from its start state; throws unless it ends exactly where the actor's env did.
+  // Steps a piece again from its start state; throws unless it ends exactly where the actor's env did. The start
+  // state overwrites all that the next step reads, so the restart is the envs' own (reset_physics), not
+  // mj_resetData's 3.2 MB memset, which is not physics the actor has to do.
   void replay(const Piece& piece) {
-    mj_resetData(model_, data_);
+    es::env::reset_physics(model_, data_);
     const double* x = piece.start.data();
     auto take = [&x](mjtNum* field, int n) {
       std::copy_n(x, n, field);
