@@ -28,8 +28,8 @@
 
 #include <algorithm>
 #include <atomic>
-#include <iterator>
 #include <chrono>
+#include <iterator>
 #include <map>
 #include <memory>
 #include <utility>
@@ -38,9 +38,9 @@
 #include "actor/actor_loop.h"
 #include "actor/replay_sink.h"
 #include "bench/bench_util.h"
-#include "common/policy_file.h"
 #include "common/env/mujoco_env.h"
 #include "common/env/physics_reset.h"
+#include "common/policy_file.h"
 #include "learner/agent_factory.h"
 #include "learner/train_config.h"
 
@@ -96,7 +96,9 @@ class RecordingEnv final : public es::env::Env {
   std::vector<Piece> take_pieces() { return std::exchange(pieces_, {}); }
 
  private:
-  void open_piece() { pieces_.push_back({.start = physics_state(mujoco_.model(), mujoco_.data()), .controls = {}, .end = {}}); }
+  void open_piece() {
+    pieces_.push_back({.start = physics_state(mujoco_.model(), mujoco_.data()), .controls = {}, .end = {}});
+  }
   void close_piece() { pieces_.back().end = physics_state(mujoco_.model(), mujoco_.data()); }
 
   std::unique_ptr<es::env::Env> env_;
@@ -257,7 +259,8 @@ int main(int argc, char** argv) {
       es::Policy policy = es::make_policy(*agent, box);
       if (!policy_file.empty()) {
         es::PolicyFile trained = es::read_policy_file(policy_file);
-        if (trained.env_id != id) throw std::invalid_argument(policy_file + " acts in " + trained.env_id + ", not " + id);
+        if (trained.env_id != id)
+          throw std::invalid_argument(policy_file + " acts in " + trained.env_id + ", not " + id);
         if (trained.policy.num_params() != policy.num_params())
           throw std::invalid_argument(policy_file + " has " + std::to_string(trained.policy.num_params()) +
                                       " parameters, the fresh policy " + std::to_string(policy.num_params()) +
@@ -310,7 +313,12 @@ int main(int argc, char** argv) {
     for (int round = 0; round < repeats; ++round) {
       for (Setup& s : setups) {
         auto print = [&](const char* mode, double rate) {
-          es::bench::JsonLine().add("env", s.env).add("policy", s.policy).add("mode", mode).add("steps_per_s", rate).print();
+          es::bench::JsonLine()
+              .add("env", s.env)
+              .add("policy", s.policy)
+              .add("mode", mode)
+              .add("steps_per_s", rate)
+              .print();
         };
         // One actor step is a round: one env step in each env.
         const double actor_steps = static_cast<double>(s.actor_n * num_envs);

@@ -436,12 +436,14 @@ def report(info, profile, res):
                 row += "  " + check(f"learner {name} C++/peer", f"{c['ratio']:.2f}x", f">={c['target_ratio']:g}x",
                                     c["ratio"] >= c["target_ratio"])
             lines.append(row)
-        lines += ["", "ES overhead: TD3 Hopper, batch 256. The ES target's own work (std over K and the penalty, beyond "
-                  "the plain min over K) timed alone, as a share of the update; and the update at alpha 0.2 over alpha "
-                  "0 (median of adjacent pairs), where alpha 0 computes the same std for logging, so it shows noise"]
+        lines += ["", "ES overhead: TD3 Hopper, batch 256. The ES target's own work (std over K and the penalty, "
+                  "beyond the plain min over K) timed alone, as a share of the update; and the update at alpha 0.2 "
+                  "over alpha 0 (median of adjacent pairs), where alpha 0 computes the same std for logging, so it "
+                  "shows noise"]
         for e in L["es_overhead"]:
-            lines.append(f"  K={e['critics']:<3} ES target {e['es_target_us']:.2f} us, min only {e['min_target_us']:.2f} us: "
-                         f"{100 * e['target_overhead']:+.3f} % of a {1e3 / e['updates_per_s_alpha02']:.2f} ms update  " +
+            lines.append(f"  K={e['critics']:<3} ES target {e['es_target_us']:.2f} us, min only "
+                         f"{e['min_target_us']:.2f} us: {100 * e['target_overhead']:+.3f} % of a "
+                         f"{1e3 / e['updates_per_s_alpha02']:.2f} ms update  " +
                          check(f"ES overhead K={e['critics']}", f"{100 * e['target_overhead']:+.3f} %", "<=1 %",
                                e["target_overhead"] <= ES_OVERHEAD_MAX))
             lines.append(f"        update at alpha 0.2 vs 0: {e['updates_per_s_alpha02']:.1f} vs "

@@ -27,7 +27,8 @@ using DataPtr = std::unique_ptr<mjData, DataDeleter>;
 
 // Uniform controls over the ctrlrange, the same for every data given the same rng.
 void random_controls(const mjModel* m, Rng& rng, mjData* d) {
-  for (int i = 0; i < m->nu; ++i) d->ctrl[i] = rng.uniform(m->actuator_ctrlrange[2 * i], m->actuator_ctrlrange[2 * i + 1]);
+  for (int i = 0; i < m->nu; ++i)
+    d->ctrl[i] = rng.uniform(m->actuator_ctrlrange[2 * i], m->actuator_ctrlrange[2 * i + 1]);
 }
 
 bool same(const mjtNum* a, const mjtNum* b, int n) { return std::memcmp(a, b, sizeof(mjtNum) * n) == 0; }
