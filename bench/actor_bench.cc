@@ -61,6 +61,21 @@ std::vector<double> physics_state(const mjModel* m, const mjData* d) {
   return state;
 }
 
+// Writes back what physics_state read, in its order. No mj_forward after: it would overwrite the warm start that
+// mj_step begins from.
+void set_physics_state(const mjModel* m, const std::vector<double>& state, mjData* d) {
+  const double* x = state.data();
+  auto take = [&x](mjtNum* field, int n) {
+    std::copy_n(x, n, field);
+    x += n;
+  };
+  d->time = *x++;
+  take(d->qpos, m->nq);
+  take(d->qvel, m->nv);
+  take(d->act, m->na);
+  take(d->qacc_warmstart, m->nv);
+}
+
 // A stretch of what an actor's env simulated: the state it started from (where a timed window began, or where an
 // episode reset), the controls of its steps, and the state it ended in.
 struct Piece {
@@ -144,16 +159,7 @@ class RawSimulation {
   // mj_resetData's 3.2 MB memset, which is not physics the actor has to do.
   void replay(const Piece& piece) {
     es::env::reset_physics(model_, data_);
-    const double* x = piece.start.data();
-    auto take = [&x](mjtNum* field, int n) {
-      std::copy_n(x, n, field);
-      x += n;
-    };
-    data_->time = *x++;
-    take(data_->qpos, model_->nq);
-    take(data_->qvel, model_->nv);
-    take(data_->act, model_->na);
-    take(data_->qacc_warmstart, model_->nv);  // no mj_forward: it would overwrite the warm start mj_step begins from
+    set_physics_state(model_, piece.start, data_);
     for (size_t k = 0; k < piece.controls.size(); k += static_cast<size_t>(model_->nu)) {
       std::copy_n(piece.controls.begin() + static_cast<std::ptrdiff_t>(k), model_->nu, data_->ctrl);
       advance();
