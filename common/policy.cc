@@ -66,9 +66,14 @@ const Matrix& Policy::forward(std::span<const double> obs, int n) {
     throw std::invalid_argument("policy: got " + std::to_string(obs.size()) + " observation values for " +
                                 std::to_string(n) + " observations of " + std::to_string(obs_dim()));
   if (obs_.cols() != n) obs_.resize(obs_dim(), n);  // a constant n allocates once
+  const bool normalized = input_mean_.size() > 0;
   for (int j = 0; j < n; ++j)
-    for (int i = 0; i < obs_dim(); ++i) obs_(i, j) = static_cast<float>(obs[static_cast<size_t>(j * obs_dim() + i)]);
-  if (input_mean_.size() > 0) obs_ = (obs_.colwise() - input_mean_).array().colwise() / input_scale_.array();
+    for (int i = 0; i < obs_dim(); ++i) {
+      const float x = static_cast<float>(obs[static_cast<size_t>(j * obs_dim() + i)]);
+      // Element by element rather than as an Eigen expression, whose full-width packets would bring 512-bit
+      // arithmetic back into acting (nn/packet_ops.h's NarrowPacket); the float operations are the same.
+      obs_(i, j) = normalized ? (x - input_mean_[i]) / input_scale_[i] : x;
+    }
   return net_.forward(obs_);
 }
 

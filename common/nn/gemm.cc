@@ -27,14 +27,20 @@ constexpr int kPanel = EIGEN_ARCH_DEFAULT_NUMBER_OF_REGISTERS >= 32 ? 4 : 2;
 constexpr int kTileCols = 6;
 constexpr Index kPanelRows = kPanel * kPacketSize;
 
+template <typename P>
+constexpr int kSize = Eigen::internal::unpacket_traits<P>::size;
+// Whether a partial packet of P loads its rows alone, with the rest zero, in one instruction (AVX, AVX-512).
+template <typename P>
+constexpr bool kMaskedLoads = Eigen::internal::unpacket_traits<P>::masked_load_available;
+
 // The element-wise tail for one packet of rows of C; aux points at the packet's bias, post or old C entries.
-template <Kind kKind>
-EIGEN_ALWAYS_INLINE Packet finish(const Epilogue& ep, const Packet& acc, const float* aux) {
+template <Kind kKind, typename P>
+EIGEN_ALWAYS_INLINE P finish(const Epilogue& ep, const P& acc, const float* aux) {
   using namespace Eigen::internal;
-  if constexpr (kKind == Kind::kAccumulate) return padd(ploadu<Packet>(aux), acc);
+  if constexpr (kKind == Kind::kAccumulate) return padd(ploadu<P>(aux), acc);
   if constexpr (kKind == Kind::kAssign) return acc;
-  if constexpr (kKind == Kind::kBiasActivation) return detail::activate(ep.activation, padd(acc, ploadu<Packet>(aux)));
-  if constexpr (kKind == Kind::kActivationGrad) return detail::activation_grad(ep.activation, ploadu<Packet>(aux), acc);
+  if constexpr (kKind == Kind::kBiasActivation) return detail::activate(ep.activation, padd(acc, ploadu<P>(aux)));
+  if constexpr (kKind == Kind::kActivationGrad) return detail::activation_grad(ep.activation, ploadu<P>(aux), acc);
 }
 
 // Where finish reads for rows [i, i + packet) of column j of C (c_ij is that packet's address in C).
@@ -48,17 +54,17 @@ EIGEN_ALWAYS_INLINE const float* aux_at(const Epilogue& ep, float* c_ij, Index i
 
 // Stores the first `valid` rows of one packet of C through the epilogue. A partial packet goes through a buffer,
 // so that its elements get exactly the instructions a full packet's do.
-template <Kind kKind>
-EIGEN_ALWAYS_INLINE void store(const Epilogue& ep, const Packet& acc, float* c_ij, Index i, Index j, Index valid) {
+template <Kind kKind, typename P>
+EIGEN_ALWAYS_INLINE void store(const Epilogue& ep, const P& acc, float* c_ij, Index i, Index j, Index valid) {
   const float* aux = aux_at<kKind>(ep, c_ij, i, j);
-  if (valid >= kPacketSize) {
+  if (valid >= kSize<P>) {
     Eigen::internal::pstoreu(c_ij, finish<kKind>(ep, acc, aux));
     return;
   }
-  alignas(EIGEN_MAX_ALIGN_BYTES) float in[kPacketSize] = {}, out[kPacketSize];
+  alignas(EIGEN_MAX_ALIGN_BYTES) float in[kSize<P>] = {}, out[kSize<P>];
   if (aux != nullptr) std::copy(aux, aux + valid, in);
   Eigen::internal::pstore(out, finish<kKind>(ep, acc, in));
-  std::copy_n(out, std::min<Index>(valid, kPacketSize), c_ij);  // the min: GCC 12 cannot see valid < kPacketSize
+  std::copy_n(out, std::min<Index>(valid, kSize<P>), c_ij);  // the min: GCC 12 cannot see valid < the packet size
 }
 
 // C(i0 + [0, rows), j0 + [0, cols)) ← epilogue(Σ_p A(·, p) B(p, ·)), with A(i0 + r, p) at a[r + p * a_step] and
@@ -169,49 +175,82 @@ void blocked(const Epilogue& ep, const Operands& o, Range rows, Range cols, Inde
 // The register panel of the vector product: as many row packets as leave room for a load and a broadcast.
 constexpr int kVectorPanel = EIGEN_ARCH_DEFAULT_NUMBER_OF_REGISTERS >= 32 ? 16 : 8;
 
-// c[i] ← epilogue(Σ_p A(i, p) b[p]) for rows [i0, i0 + kMv packets), A column-major with leading dimension lda:
-// tile's multiply-add chains with one column, so a batch of one gets the bits of any column of a larger batch.
-// kPartial: the last packet holds fewer than a packet of rows (valid in all), read through a zero-padded buffer.
-template <int kMv, Kind kKind, bool kPartial>
+// c[i] ← epilogue(Σ_p A(i, p) b[p]) for rows [i0, i0 + kMv packets of P), A column-major with leading dimension
+// lda: tile's multiply-add chains with one column, so a batch of one gets the bits of any column of a larger batch
+// (each lane is its own chain, whatever the packet's width). kPartial: the last packet holds fewer than a packet
+// of rows (valid in all), its missing rows read as zeros: by a masked load, or through a zero-padded buffer.
+template <typename P, int kMv, Kind kKind, bool kPartial>
 EIGEN_ALWAYS_INLINE void vector_panel(const Epilogue& ep, const float* a, Index lda, const float* b, Index k, float* c,
                                       Index i0, Index valid) {
   using namespace Eigen::internal;
-  Packet acc[kMv];
-  for (int v = 0; v < kMv; ++v) acc[v] = pset1<Packet>(0.0f);
+  constexpr int kWidth = kSize<P>;
+  P acc[kMv];
+  for (int v = 0; v < kMv; ++v) acc[v] = pset1<P>(0.0f);
   const float* col = a + i0;
-  alignas(EIGEN_MAX_ALIGN_BYTES) float last[kPacketSize] = {};
+  const Index tail = valid - (kMv - 1) * kWidth;  // rows in the last packet
+  alignas(EIGEN_MAX_ALIGN_BYTES) float last[kWidth] = {};
   for (Index p = 0; p < k; ++p, col += lda) {
-    const Packet bp = pset1<Packet>(b[p]);
-    for (int v = 0; v < kMv - kPartial; ++v) acc[v] = pmadd(ploadu<Packet>(col + v * kPacketSize), bp, acc[v]);
+    const P bp = pset1<P>(b[p]);
+    for (int v = 0; v < kMv - kPartial; ++v) acc[v] = pmadd(ploadu<P>(col + v * kWidth), bp, acc[v]);
     if constexpr (kPartial) {
-      const float* l = col + (kMv - 1) * kPacketSize;
-      std::copy(l, l + (valid - (kMv - 1) * kPacketSize), last);
-      acc[kMv - 1] = pmadd(pload<Packet>(last), bp, acc[kMv - 1]);
+      const float* l = col + (kMv - 1) * kWidth;
+      if constexpr (kMaskedLoads<P>) {
+        const auto rows = static_cast<typename unpacket_traits<P>::mask_t>((1u << tail) - 1);
+        acc[kMv - 1] = pmadd(ploadu<P>(l, rows), bp, acc[kMv - 1]);
+      } else {
+        std::copy(l, l + tail, last);
+        acc[kMv - 1] = pmadd(pload<P>(last), bp, acc[kMv - 1]);
+      }
     }
   }
   for (int v = 0; v < kMv; ++v) {
-    const Index i = i0 + v * kPacketSize;
-    store<kKind>(ep, acc[v], c + i, i, 0, valid - v * kPacketSize);
+    const Index i = i0 + v * kWidth;
+    store<kKind>(ep, acc[v], c + i, i, 0, valid - v * kWidth);
   }
 }
 
 // The whole column, in panels of kVectorPanel packets and then halving ones; a partial last packet on its own.
-template <Kind kKind>
+template <typename P, Kind kKind>
 void vector_product(const Epilogue& ep, const float* a, Index lda, const float* b, Index m, Index k, float* c) {
-  const Index full = m / kPacketSize * kPacketSize;
+  constexpr int kWidth = kSize<P>;
+  const Index full = m / kWidth * kWidth;
   for (Index i = 0; i < full;) {
     auto run = [&]<int kMv>(std::integral_constant<int, kMv>) {
-      vector_panel<kMv, kKind, false>(ep, a, lda, b, k, c, i, kMv * kPacketSize);
-      i += kMv * kPacketSize;
+      vector_panel<P, kMv, kKind, false>(ep, a, lda, b, k, c, i, kMv * kWidth);
+      i += kMv * kWidth;
     };
-    const Index packets = (full - i) / kPacketSize;
+    const Index packets = (full - i) / kWidth;
     if (packets >= kVectorPanel) run(std::integral_constant<int, kVectorPanel>{});
     else if (packets >= 8) run(std::integral_constant<int, 8>{});
     else if (packets >= 4) run(std::integral_constant<int, 4>{});
     else if (packets >= 2) run(std::integral_constant<int, 2>{});
     else run(std::integral_constant<int, 1>{});
   }
-  if (full < m) vector_panel<1, kKind, true>(ep, a, lda, b, k, c, full, m - full);
+  if (full < m) vector_panel<P, 1, kKind, true>(ep, a, lda, b, k, c, full, m - full);
+}
+
+// Each column of C by vector_product on packets of P.
+template <typename P>
+void run_columns(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
+                 const Epilogue& ep) {
+  const Index m = c.rows(), k = a.cols();
+  for (Index j = 0; j < c.cols(); ++j) {
+    Epilogue column = ep;  // a post-activation operand has a column per column of C
+    if (ep.kind == Kind::kActivationGrad) column.aux = ep.aux + j * ep.aux_stride;
+    const float* ad = a.data();
+    const float* bd = b.data() + j * b.outerStride();
+    float* cd = c.data() + j * c.outerStride();
+    switch (ep.kind) {
+      case Kind::kAccumulate: vector_product<P, Kind::kAccumulate>(column, ad, a.outerStride(), bd, m, k, cd); break;
+      case Kind::kAssign: vector_product<P, Kind::kAssign>(column, ad, a.outerStride(), bd, m, k, cd); break;
+      case Kind::kBiasActivation:
+        vector_product<P, Kind::kBiasActivation>(column, ad, a.outerStride(), bd, m, k, cd);
+        break;
+      case Kind::kActivationGrad:
+        vector_product<P, Kind::kActivationGrad>(column, ad, a.outerStride(), bd, m, k, cd);
+        break;
+    }
+  }
 }
 
 // Lends caller-owned packing buffers and precomputed blocking sizes to Eigen's kernel.
@@ -241,8 +280,10 @@ Gemm::Gemm(Op op, Index m, Index n, Index k) : op_(op), m_(m), n_(n), k_(k) {
   // Below a few columns our tile would mostly compute repeated columns; Eigen's matrix-vector path wins there.
   blocked_ = m >= kBlockedMinRows && n >= kTileCols / 2;
   // One or two columns (acting, for one env or two) column by column on a taller register panel, in the blocked
-  // kernel's arithmetic.
-  vector_ = op == Op::kNN && m >= kBlockedMinRows && n >= 1 && !blocked_;
+  // kernel's arithmetic. Fewer rows than the blocked kernel takes (an actor's output layer) only where a partial
+  // packet loads masked: copied through a buffer one column at a time, they would be slower than Eigen's GEMV.
+  vector_ = op == Op::kNN && n >= 1 && n < kTileCols / 2 &&
+            m >= (kMaskedLoads<detail::NarrowPacket> ? 1 : kBlockedMinRows);
   // Otherwise the same dispatch as Eigen's: tiny products go coefficient-wise and vector-shaped ones to GEMV.
   packed_ = !blocked_ && !vector_ && m > 0 && n > 0 && k > 0 && m != 1 && n != 1 &&
             m + n + k >= EIGEN_GEMM_TO_COEFFBASED_THRESHOLD;
@@ -310,22 +351,11 @@ void Gemm::run(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>
 
 void Gemm::run_vector(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
                       const Epilogue& ep) const {
-  for (Index j = 0; j < n_; ++j) {
-    Epilogue column = ep;  // a post-activation operand has a column per column of C
-    if (ep.kind == Kind::kActivationGrad) column.aux = ep.aux + j * ep.aux_stride;
-    const float* ad = a.data();
-    const float* bd = b.data() + j * b.outerStride();
-    float* cd = c.data() + j * c.outerStride();
-    switch (ep.kind) {
-      case Kind::kAccumulate: vector_product<Kind::kAccumulate>(column, ad, a.outerStride(), bd, m_, k_, cd); break;
-      case Kind::kAssign: vector_product<Kind::kAssign>(column, ad, a.outerStride(), bd, m_, k_, cd); break;
-      case Kind::kBiasActivation:
-        vector_product<Kind::kBiasActivation>(column, ad, a.outerStride(), bd, m_, k_, cd);
-        break;
-      case Kind::kActivationGrad:
-        vector_product<Kind::kActivationGrad>(column, ad, a.outerStride(), bd, m_, k_, cd);
-        break;
-    }
+  // The narrow packet (packet_ops.h), unless the epilogue's activation would round differently on it.
+  if (ep.kind == Kind::kBiasActivation && !detail::same_bits_at_any_width(ep.activation)) {
+    run_columns<Packet>(a, b, c, ep);
+  } else {
+    run_columns<detail::NarrowPacket>(a, b, c, ep);
   }
 }
 

@@ -1,10 +1,12 @@
 #pragma once
-// Element-wise math on Eigen's widest float packet, shared by the activation functions and the GEMM epilogues.
-// Every element goes through these packet instructions, never a scalar twin (Eigen's scalar tanh and expm1 round
+// Element-wise math on Eigen's float packets, shared by the activation functions and the GEMM epilogues. Every
+// element goes through these packet instructions, never a scalar twin (Eigen's scalar tanh and expm1 round
 // differently), and each lane depends only on its own inputs: so a result never depends on how work was split
-// into packets or threads.
+// into packets or threads. Nor, except for ELU, on the packet's width: Eigen builds tanh from the same operations
+// at every width, but its AVX-512 exp is a polynomial of its own.
 
 #include <algorithm>
+#include <type_traits>
 
 #include <Eigen/Core>
 
@@ -15,9 +17,20 @@ namespace es::nn::detail {
 using Packet = Eigen::internal::packet_traits<float>::type;
 constexpr int kPacketSize = Eigen::internal::packet_traits<float>::size;
 
-inline Packet activate(Activation activation, const Packet& x) {
+// The widest packet of at most 256 bits, which acting runs on. On Intel's AVX-512 cores any 512-bit arithmetic,
+// down to one tanh packet per step, slows the scalar physics an actor runs next (a Hopper step by 5 %, HalfCheetah
+// 6 %, Ant 5 %, on a Xeon); the narrower FMAs cost a one-column forward pass 0.3–0.8 µs.
+using NarrowPacket = std::conditional_t<(kPacketSize > 8), Eigen::internal::packet_traits<float>::half, Packet>;
+
+// Whether f(x) has the same bits on NarrowPacket as on Packet.
+constexpr bool same_bits_at_any_width(Activation activation) {
+  return activation != Activation::kElu || std::is_same_v<NarrowPacket, Packet>;
+}
+
+template <typename P>
+P activate(Activation activation, const P& x) {
   using namespace Eigen::internal;
-  const Packet zero = pzero(x);
+  const P zero = pzero(x);
   switch (activation) {
     case Activation::kIdentity: return x;
     case Activation::kRelu: return pmax(x, zero);
@@ -29,9 +42,10 @@ inline Packet activate(Activation activation, const Packet& x) {
 }
 
 // grad ⊙ f'(pre), written in terms of post = f(pre) (post > 0 exactly where pre > 0 for ReLU and ELU).
-inline Packet activation_grad(Activation activation, const Packet& post, const Packet& grad) {
+template <typename P>
+P activation_grad(Activation activation, const P& post, const P& grad) {
   using namespace Eigen::internal;
-  const Packet zero = pzero(grad), one = pset1<Packet>(1.0f);
+  const P zero = pzero(grad), one = pset1<P>(1.0f);
   switch (activation) {
     case Activation::kIdentity: return grad;
     // ReLU's derivative at exactly 0 is taken as 0, as PyTorch does.

@@ -17,10 +17,12 @@ struct Shape {
 };
 
 // Covers Eigen's coefficient-wise (tiny) and GEMV (m or n = 1) dispatch, rank-1 depth, odd sizes around the
-// kernel's 48×4 register tile, and sizes large enough to be split into several cache blocks.
-const Shape kShapes[] = {{3, 4, 5},    {1, 37, 29},  {41, 1, 23},   {33, 35, 1},   {48, 4, 16}, {49, 5, 17},
-                         {256, 256, 11}, {6, 256, 256}, {256, 256, 256}, {301, 257, 700}, {1500, 96, 300},
-                         {256, 1, 256},  {17, 1, 376},  {300, 1, 11}};
+// kernel's 48×4 register tile, sizes large enough to be split into several cache blocks, and the one- or
+// two-column products of acting, output layers narrower than a packet among them.
+const Shape kShapes[] = {{3, 4, 5},     {1, 37, 29},    {41, 1, 23},     {33, 35, 1},     {48, 4, 16},
+                         {49, 5, 17},   {256, 256, 11}, {6, 256, 256},   {256, 256, 256}, {301, 257, 700},
+                         {1500, 96, 300}, {256, 1, 256}, {17, 1, 376},    {300, 1, 11},    {3, 1, 256},
+                         {6, 2, 256},   {1, 1, 7},      {12, 1, 33},     {8, 2, 256},     {34, 1, 256}};
 
 void check_op(Gemm::Op op) {
   Rng rng(static_cast<uint64_t>(op) + 10);
@@ -122,8 +124,9 @@ TEST(Gemm, PartsCoverTheProductAndGiveTheSameBits) {
   }
 }
 
-// A batch of one (an actor acting) runs the vector kernel, yet gets the bits the blocked kernel gives that column
-// in a larger batch: so an action never depends on how many observations were evaluated with it.
+// A batch of one (an actor acting) runs the vector kernel, on narrower packets where the CPU's are 512 bits wide,
+// yet gets the bits the blocked kernel gives that column in a larger batch: so an action never depends on how many
+// observations were evaluated with it. Every activation's forward tail is covered: ELU's differs between widths.
 TEST(Gemm, OneOrTwoColumnsGetTheBitsOfTheSameColumnsInABatch) {
   Rng rng(22);
   for (const Eigen::Index m : {16, 17, 40, 64, 256, 300}) {
@@ -136,16 +139,23 @@ TEST(Gemm, OneOrTwoColumnsGetTheBitsOfTheSameColumnsInABatch) {
       for (const Eigen::Index n : {1, 2}) {
         const Gemm few(Gemm::Op::kNN, m, n, k);
         Vector workspace(std::max(batch.workspace_size(), few.workspace_size()));
-        for (int kind = 0; kind < 3; ++kind) {
-          const Epilogue ep = kind == 0   ? Epilogue::bias_activation(Activation::kTanh, bias.data())
-                              : kind == 1 ? Epilogue::activation_grad(Activation::kElu, post)
-                                          : Epilogue::accumulate();
+        const Epilogue epilogues[] = {Epilogue::bias_activation(Activation::kTanh, bias.data()),
+                                      Epilogue::bias_activation(Activation::kElu, bias.data()),
+                                      Epilogue::bias_activation(Activation::kRelu, bias.data()),
+                                      Epilogue::bias_activation(Activation::kIdentity, bias.data()),
+                                      Epilogue::activation_grad(Activation::kElu, post),
+                                      Epilogue::activation_grad(Activation::kTanh, post),
+                                      Epilogue::accumulate(),
+                                      Epilogue::assign()};
+        for (const Epilogue& ep : epilogues) {
           Matrix all = post, columns = post.middleCols(4, n);
           batch.run(a, b, all, ep, workspace.data());
-          const Epilogue ep_few = kind == 1 ? Epilogue::activation_grad(Activation::kElu, post.middleCols(4, n)) : ep;
+          Epilogue ep_few = ep;  // post's columns 4…
+          if (ep.kind == Epilogue::Kind::kActivationGrad) ep_few.aux += 4 * post.outerStride();
           few.run(a, b.middleCols(4, n), columns, ep_few, workspace.data());
           EXPECT_TRUE((columns.array() == all.middleCols(4, n).array()).all())
-              << "m=" << m << " k=" << k << " n=" << n << " epilogue " << kind;
+              << "m=" << m << " k=" << k << " n=" << n << " epilogue " << static_cast<int>(ep.kind) << " activation "
+              << to_string(ep.activation);
         }
       }
     }
