@@ -6,10 +6,11 @@
 // primitives (AVX-512 here; AVX, SSE or NEON where that is what the build targets). It computes every element of
 // C as one chain of multiply-adds in k order, the same in every tile, and splits work between threads by columns,
 // or by whole packets of rows: so the bits of a result never depend on how many threads shared it. A one- or
-// two-column product (a batch of one, as actors act) runs the same chains on a taller register panel of packets at
-// most 256 bits wide (packet_ops.h's NarrowPacket: no 512-bit arithmetic in acting), so its bits are those of that
-// column in any batch. Smaller products go to Eigen's kernels, driven with caller-owned packing buffers (Eigen's
-// own GEMM mallocs them on every call past EIGEN_STACK_ALLOCATION_LIMIT), on one thread.
+// two-column product (an actor acting for one env or two) runs the same chains on a taller register panel of
+// packets at most 256 bits wide (packet_ops.h's NarrowPacket, so that acting slows no physics after it), so its
+// bits are those of that column in any batch; output layers narrower than kBlockedMinRows too, where the packet
+// loads masked. Smaller products go to Eigen's kernels, driven with caller-owned packing buffers (Eigen's own GEMM
+// mallocs them on every call past EIGEN_STACK_ALLOCATION_LIMIT), on one thread.
 
 #include <Eigen/Core>
 
