@@ -47,9 +47,10 @@ float BehaviorVae::train_step_with_noise(const Eigen::Ref<const Matrix>& obs, co
   const auto raw_log_std = enc.bottomRows(latent_).array();
   clamped_ = ((raw_log_std >= kLogStdMin) && (raw_log_std <= kLogStdMax)).cast<float>();
   mean_ = enc.topRows(latent_);
-  std_ = raw_log_std.max(kLogStdMin).min(kLogStdMax).exp();
-  // KL(N(μ, σ²) ‖ N(0, 1)) = (μ² + σ² − 1)/2 − log σ per latent dimension.
-  const float kl = ((mean_.array().square() + std_.array().square() - 1.0f) * 0.5f - std_.array().log()).sum() / n;
+  const auto log_std = raw_log_std.max(kLogStdMin).min(kLogStdMax);
+  std_ = log_std.exp();
+  // KL(N(μ, σ²) ‖ N(0, 1)) = (μ² + σ² − 1)/2 − log σ per latent dimension, log σ as the encoder gave it.
+  const float kl = ((mean_.array().square() + std_.array().square() - 1.0f) * 0.5f - log_std).sum() / n;
 
   decoder_input_.resize(obs_dim_ + latent_, b);
   decoder_input_.topRows(obs_dim_) = obs;
