@@ -10,3 +10,6 @@ target_link_libraries(replay_bench PRIVATE es_learner_net)
 
 add_executable(update_parity update_parity.cc)
 target_link_libraries(update_parity PRIVATE es_learner)
+
+add_executable(machine_bench machine_bench.cc)
+target_link_libraries(machine_bench PRIVATE es_nn CLI11::CLI11 Threads::Threads)

@@ -5,7 +5,9 @@ Run it through bench/perf.sh, which builds the binaries first. Standard library 
 Sections (each figure is a median of several repeats, or of several windows of one long run):
   learner   updates/s and GFLOP/s of the C++ agents (bench/learner_bench) and of the PyTorch peer
             (bench/torch_peer.py, Debian's python3-torch, best of 1/2 threads and two critic layouts), alternated
-            round by round so a change in the machine's load hits both alike; the ratio C++ / peer-best
+            round by round so a change in the machine's load hits both alike; the ratio C++ / peer-best; and the
+            hardware limit in the same rounds (bench/machine_bench): the FMA peak on 1 and 2 cores, our GEMM's
+            rate alone
   es        ES overhead: the ES target's own work timed alone (the std over K and the penalty, beyond the plain
             minimum over K) as a share of the update, the verdict; and TD3 at α = 0.2 vs α = 0, same K (short runs
             alternating in one process, paired), as the issue words it; α = 0 computes the same std (logged for
@@ -180,9 +182,11 @@ def learner(p):
     es_cmd = cpp + ["--seconds", str(p["es_s"]), "--repeats", str(p["es_pairs"])]
     es_cmd += [a for pair in es_pairs for c in pair for a in ("--case", c)]
 
-    samples, es_samples = [], []  # every JSON line; the learner table's tagged with who produced it
+    samples, es_samples, limits = [], [], []  # every JSON line; the learner table's tagged with who produced it
     for r in range(p["rounds"]):
         log(f"learner round {r + 1}/{p['rounds']}")
+        # The machine's FMA peak and our GEMM's rate, in every round, so they share the learner's clock phases.
+        limits += run_json([bin_path("bench/machine_bench"), "--threads", str(max(cpp_threads)), "--seconds", "0.2"])
         for t in cpp_threads:
             cmd = cpp + ["--threads", str(t), "--seconds", str(p["learner_s"])]
             samples += [dict(s, impl="cpp") for s in run_json(cmd + [a for c in cases for a in ("--case", c)])]
@@ -200,6 +204,10 @@ def learner(p):
     def rates(lines, case, **match):
         return [s["updates_per_s"] for s in lines if s["case"] == case and all(s[k] == v for k, v in match.items())]
 
+    peak = {t: median([l["gflop_per_s"] for l in limits if l["probe"] == "fma_peak" and l["threads"] == t])
+            for t in cpp_threads}
+    gemm = {name: median([l["gflop_per_s"] for l in limits if l.get("product") == name])
+            for name in dict.fromkeys(l["product"] for l in limits if l["probe"] == "gemm")}
     configs = []
     for dims in DIMS:
         for algo, k in LEARNER_CONFIGS:
@@ -213,10 +221,12 @@ def learner(p):
                              for t in (1, 2) for v in ("loop", "stacked")}
             best = max(peer_settings, key=peer_settings.get)
             cpp_best = max(cpp_by_threads.values())
+            best_threads = max(cpp_by_threads, key=cpp_by_threads.get)
             configs.append({
                 "algo": algo, "critics": k, "dims": dims, "case": case, "gflop_per_update": gflop,
                 "cpp_updates_per_s": {str(t): v for t, v in cpp_by_threads.items()},
-                "cpp_gflop_per_s": cpp_best * gflop,
+                "cpp_gflop_per_s": cpp_best * gflop, "cpp_best_threads": best_threads,
+                "cpp_share_of_fma_peak": cpp_best * gflop / peak[best_threads],
                 "peer_updates_per_s": peer_settings, "peer_best_setting": best,
                 "peer_best_gflop_per_s": peer_settings[best] * gflop,
                 "ratio": cpp_best / peer_settings[best], "target_ratio": LEARNER_TARGET.get((dims, k)),
@@ -241,6 +251,7 @@ def learner(p):
                     "'=1': asked for 2 threads, the agent started no second one (no threading knob reaches it in "
                     "this build), so 2-thread C++ = 1-thread")
     return {"configs": configs, "es_overhead": es, "cpp_threads": cpp_threads, "threads_note": threads_note,
+            "fma_peak_gflop_per_s": {str(t): v for t, v in peak.items()}, "gemm_gflop_per_s_1_thread": gemm,
             "torch": next((s.get("torch") for s in samples if s["impl"] == "torch"), None)}
 
 
@@ -423,19 +434,27 @@ def report(info, profile, res):
         L = res["learner"]
         lines += ["", f"Learner: batch 256, 256-256 nets; updates/s (GFLOP/s); peer = PyTorch {L['torch']} at its "
                   "best setting", *([f"  note: {L['threads_note']}"] if L["threads_note"] else [])]
-        lines.append(f"  {'config':<22}{'GFLOP/upd':>10}{'C++ 1 thr':>10}{'2 thr':>7}{'GFLOP/s':>9}{'peer upd/s':>12}"
-                     f"{'GFLOP/s':>9}  {'peer setting':<20}{'ratio':>7}")
+        lines.append(f"  {'config':<22}{'GFLOP/upd':>10}{'C++ 1 thr':>10}{'2 thr':>7}{'GFLOP/s':>9}{'peak':>6}"
+                     f"{'peer upd/s':>12}{'GFLOP/s':>9}  {'peer setting':<20}{'ratio':>7}")
         for c in L["configs"]:
             name = f"{c['algo']} K={c['critics']} {c['dims']}"
             cpp = c["cpp_updates_per_s"]
             two = f"{cpp['2']:.1f}" if "2" in cpp else "=1"
             row = (f"  {name:<22}{c['gflop_per_update']:>10.3f}{cpp['1']:>10.1f}{two:>7}"
-                   f"{c['cpp_gflop_per_s']:>9.1f}{c['peer_updates_per_s'][c['peer_best_setting']]:>12.1f}"
+                   f"{c['cpp_gflop_per_s']:>9.1f}{100 * c['cpp_share_of_fma_peak']:>5.0f}%"
+                   f"{c['peer_updates_per_s'][c['peer_best_setting']]:>12.1f}"
                    f"{c['peer_best_gflop_per_s']:>9.1f}  {c['peer_best_setting']:<20}{c['ratio']:>6.2f}x")
             if c["target_ratio"]:
                 row += "  " + check(f"learner {name} C++/peer", f"{c['ratio']:.2f}x", f">={c['target_ratio']:g}x",
                                     c["ratio"] >= c["target_ratio"])
             lines.append(row)
+        peak = L["fma_peak_gflop_per_s"]
+        lines += ["  peak: the C++ GFLOP/s over the FMA peak measured in the same rounds (bench/machine_bench) at the "
+                  "threads that gave them: " + ", ".join(f"{v:.0f} GFLOP/s on {t} core{'s' * (t != '1')}"
+                                                         for t, v in peak.items()),
+                  "  es::nn::Gemm alone, 256x256 by 256 on 1 thread: " +
+                  ", ".join(f"{name} {v:.0f} GFLOP/s ({100 * v / peak['1']:.0f} %)"
+                            for name, v in L["gemm_gflop_per_s_1_thread"].items())]
         lines += ["", "ES overhead: TD3 Hopper, batch 256. The ES target's own work (std over K and the penalty, "
                   "beyond the plain min over K) timed alone, as a share of the update; and the update at alpha 0.2 "
                   "over alpha 0 (median of adjacent pairs), where alpha 0 computes the same std for logging, so it "
@@ -454,14 +473,16 @@ def report(info, profile, res):
                   "resetting at the actor's mean episode length; 'raw same' stepping again exactly the steps the actor "
                   "took in the round, from their recorded states with their controls (the physics the actor cannot "
                   "avoid, checked bit for bit); the actor acting with a freshly initialized policy, or a trained one "
-                  "(bench/policies/)",
+                  "(bench/policies/); ActorLoop into a sink that drops the batches, then sending them",
                   f"  {'env':<16}{'envs':>5}{'policy':>8}{'episode':>8}{'raw':>9}{'raw same':>10}{'ActorLoop':>11}"
-                  f"{'sending to es-replay':>22}{'/raw':>7}{'/same':>7}"]
+                  f"{'/same':>6}{'sending to es-replay':>22}{'/raw':>7}{'/same':>7}"]
         for a in res["actor"]:
             lines.append(f"  {a['env']:<16}{a['envs']:>5}{a['policy']:>8}{a['raw_episode_steps']:>8}"
                          f"{a['raw_steps_per_s']:>9.0f}"
                          f"{a['raw_actor_trajectories_steps_per_s']:>10.0f}"
-                         f"{a['actor_noop_steps_per_s']:>11.0f}{a['actor_sent_steps_per_s']:>22.0f}"
+                         f"{a['actor_noop_steps_per_s']:>11.0f}"
+                         f"{100 * a['actor_noop_steps_per_s'] / a['raw_actor_trajectories_steps_per_s']:>5.0f}%"
+                         f"{a['actor_sent_steps_per_s']:>22.0f}"
                          f"{100 * a['sent_ratio']:>6.0f}%{100 * a['sent_ratio_same_controls']:>6.0f}%  " +
                          check(f"actor {a['env']}, {a['envs']} env(s), {a['policy']} policy (sending included) / raw",
                                f"{100 * a['sent_ratio']:.0f} %",

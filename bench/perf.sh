@@ -8,6 +8,6 @@ set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 bash "$root/deploy/install-deps.sh" --bench
 [ -f "$root/build/CMakeCache.txt" ] || bash "$root/deploy/build.sh"
-cmake --build "$root/build" -j"$(nproc)" --target learner_bench actor_bench replay_bench es-replay es-actor \
+cmake --build "$root/build" -j"$(nproc)" --target learner_bench machine_bench actor_bench replay_bench es-replay es-actor \
   es-learner es-train >/dev/null
 exec /usr/bin/python3 "$root/bench/perf.py" "$@"
