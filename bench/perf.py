@@ -7,7 +7,7 @@ Sections (each figure is a median of several repeats, or of several windows of o
             (bench/torch_peer.py, Debian's python3-torch, best of 1/2 threads and two critic layouts), alternated
             round by round so a change in the machine's load hits both alike; the ratio C++ / peer-best; and the
             hardware limit in the same rounds (bench/machine_bench): the FMA peak on 1 and 2 cores, our GEMM's
-            rate alone
+            rate alone, beside the peer's torch.mm on the same shapes
   es        ES overhead: the ES target's own work timed alone (the std over K and the penalty, beyond the plain
             minimum over K) as a share of the update, the verdict; and TD3 at α = 0.2 vs α = 0, same K (short runs
             alternating in one process, paired), as the issue words it; α = 0 computes the same std (logged for
@@ -168,6 +168,15 @@ def learner_case(algo, k, dims, es_alpha=0.2):
     return f"{algo}:{k}:{obs}:{act}:{es_alpha:g}"
 
 
+def peer_env(threads):
+    """The PyTorch peer's environment. One thread means one everywhere: torch's pool, OpenMP and OpenBLAS's own.
+    OPENBLAS_CORETYPE is unset so OpenBLAS picks its AVX-512 kernels on this CPU (the environment may pin an AVX2
+    core)."""
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_CORETYPE"}
+    env.update(OMP_NUM_THREADS=str(threads), OPENBLAS_NUM_THREADS=str(threads))
+    return env
+
+
 def learner(p):
     cases = [learner_case(a, k, d) for d in DIMS for a, k in LEARNER_CONFIGS]
     cpp = [bin_path("bench/learner_bench")]
@@ -187,16 +196,15 @@ def learner(p):
         log(f"learner round {r + 1}/{p['rounds']}")
         # The machine's FMA peak and our GEMM's rate, in every round, so they share the learner's clock phases.
         limits += run_json([bin_path("bench/machine_bench"), "--threads", str(max(cpp_threads)), "--seconds", "0.2"])
+        limits += [dict(l, impl="torch") for l in
+                   run_json([PEER_PYTHON, os.path.join(ROOT, "bench/torch_peer.py"), "--gemm", "--seconds", "0.2"],
+                            env=peer_env(1))]
         for t in cpp_threads:
             cmd = cpp + ["--threads", str(t), "--seconds", str(p["learner_s"])]
             samples += [dict(s, impl="cpp") for s in run_json(cmd + [a for c in cases for a in ("--case", c)])]
         # Two peer threads are far slower here (each round costs tens of seconds), so fewer rounds of them.
         for t in (1, 2) if r < p["peer2_rounds"] else (1,):
-            # One thread means one everywhere: torch's pool, OpenMP and OpenBLAS's own. OPENBLAS_CORETYPE is
-            # unset so OpenBLAS picks its AVX-512 kernels on this CPU (the environment may pin an AVX2 core).
-            env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_CORETYPE"}
-            env.update(OMP_NUM_THREADS=str(t), OPENBLAS_NUM_THREADS=str(t))
-            samples += [dict(s, impl="torch") for s in run_json(peer + ["--threads", str(t)], env=env)]
+            samples += [dict(s, impl="torch") for s in run_json(peer + ["--threads", str(t)], env=peer_env(t))]
         es_samples += run_json(es_cmd)
     es_target = run_json(cpp + ["--seconds", "0.2", "--repeats", str(p["rounds"])] +
                          [a for k in ES_KS for a in ("--es-target", str(k))])
@@ -206,8 +214,11 @@ def learner(p):
 
     peak = {t: median([l["gflop_per_s"] for l in limits if l["probe"] == "fma_peak" and l["threads"] == t])
             for t in cpp_threads}
-    gemm = {name: median([l["gflop_per_s"] for l in limits if l.get("product") == name])
-            for name in dict.fromkeys(l["product"] for l in limits if l["probe"] == "gemm")}
+    def gemm_rates(impl):  # product name -> median GFLOP/s, in the order the probe prints them
+        mine = [l for l in limits if l["probe"] == "gemm" and l.get("impl", "cpp") == impl]
+        return {name: median([l["gflop_per_s"] for l in mine if l["product"] == name])
+                for name in dict.fromkeys(l["product"] for l in mine)}
+    gemm, peer_gemm = gemm_rates("cpp"), gemm_rates("torch")
     configs = []
     for dims in DIMS:
         for algo, k in LEARNER_CONFIGS:
@@ -252,6 +263,7 @@ def learner(p):
                     "this build), so 2-thread C++ = 1-thread")
     return {"configs": configs, "es_overhead": es, "cpp_threads": cpp_threads, "threads_note": threads_note,
             "fma_peak_gflop_per_s": {str(t): v for t, v in peak.items()}, "gemm_gflop_per_s_1_thread": gemm,
+            "peer_gemm_gflop_per_s_1_thread": peer_gemm,
             "torch": next((s.get("torch") for s in samples if s["impl"] == "torch"), None)}
 
 
@@ -452,9 +464,16 @@ def report(info, profile, res):
         lines += ["  peak: the C++ GFLOP/s over the FMA peak measured in the same rounds (bench/machine_bench) at the "
                   "threads that gave them: " + ", ".join(f"{v:.0f} GFLOP/s on {t} core{'s' * (t != '1')}"
                                                          for t, v in peak.items()),
-                  "  es::nn::Gemm alone, 256x256 by 256 on 1 thread: " +
-                  ", ".join(f"{name} {v:.0f} GFLOP/s ({100 * v / peak['1']:.0f} %)"
-                            for name, v in L["gemm_gflop_per_s_1_thread"].items())]
+                  "  a 256-wide layer's products at batch 256 alone, on 1 thread, GFLOP/s (share of the 1-core peak):",
+                  "    es::nn::Gemm (with its fused tails): " +
+                  ", ".join(f"{name} {v:.0f} ({100 * v / peak['1']:.0f} %)"
+                            for name, v in L["gemm_gflop_per_s_1_thread"].items()),
+                  "    the peer's torch.mm (its BLAS, no tails):  " +
+                  ", ".join(f"{name} {v:.0f} ({100 * v / peak['1']:.0f} %)"
+                            for name, v in L["peer_gemm_gflop_per_s_1_thread"].items()),
+                  "    es::nn::Gemm / torch.mm, product by product: " +
+                  ", ".join(f"{mine / theirs:.2f}x" for mine, theirs in
+                            zip(L["gemm_gflop_per_s_1_thread"].values(), L["peer_gemm_gflop_per_s_1_thread"].values()))]
         lines += ["", "ES overhead: TD3 Hopper, batch 256. The ES target's own work (std over K and the penalty, "
                   "beyond the plain min over K) timed alone, as a share of the update; and the update at alpha 0.2 "
                   "over alpha 0 (median of adjacent pairs), where alpha 0 computes the same std for logging, so it "

@@ -16,6 +16,7 @@ Two ways to hold the K critics, both measured, so the peer gets its better one p
   stacked  one (K, in, out) weight tensor per layer and torch.baddbmm (EDAC's VectorizedLinear).
 
 Prints one JSON object per line: {"case", "variant", "threads", "updates_per_s", "torch"} per case and repeat.
+With --gemm, its three products of a 256-wide layer instead (bench/perf.py sets them beside es::nn::Gemm's).
 Standard library and torch only.
 """
 import argparse
@@ -225,16 +226,49 @@ def run(agent, batch, n):
     return time.perf_counter() - start
 
 
+def gemm(seconds, repeats, threads):
+    """The peer's own products of a 256-wide layer at batch 256, in its batch × features layout: the forward
+    x Wᵀ, the backward d W and the weight gradient dᵀ x, through torch's BLAS (OpenBLAS here). bench/machine_bench
+    times es::nn::Gemm on the same shapes."""
+    x, w, d = torch.randn(BATCH, HIDDEN), torch.randn(HIDDEN, HIDDEN), torch.randn(BATCH, HIDDEN)
+    out = torch.empty(HIDDEN, HIDDEN)
+    products = {"forward x W'": lambda: torch.mm(x, w.t(), out=out), "backward d W": lambda: torch.mm(d, w, out=out),
+                "weight gradient d' x": lambda: torch.mm(d.t(), x, out=out)}
+    for _ in range(repeats):
+        for name, product in products.items():
+            n = 1
+            while True:  # warm-up that sizes the timed run, as learner updates are sized
+                start = time.perf_counter()
+                for _ in range(n):
+                    product()
+                elapsed = time.perf_counter() - start
+                if elapsed >= 0.2 * seconds:
+                    break
+                n *= 2
+            n = max(2, round(seconds * n / elapsed))
+            start = time.perf_counter()
+            for _ in range(n):
+                product()
+            rate = 2.0 * BATCH * HIDDEN * HIDDEN * n / (time.perf_counter() - start) * 1e-9
+            print(json.dumps({"probe": "gemm", "product": name, "threads": threads, "gflop_per_s": rate,
+                              "torch": torch.__version__}), flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--case", action="append", required=True, help="algo:K:obs:act:es_alpha (repeatable)")
+    ap.add_argument("--case", action="append", help="algo:K:obs:act:es_alpha (repeatable)")
+    ap.add_argument("--gemm", action="store_true", help="time the peer's products of a 256-wide layer instead")
     ap.add_argument("--variant", action="append", choices=sorted(VARIANTS), help="critic layout (default: both)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--seconds", type=float, default=1.0, help="timed seconds per case and repeat")
     ap.add_argument("--repeats", type=int, default=1, help="rounds over all cases (interleaved)")
     args = ap.parse_args()
+    if not args.case and not args.gemm:
+        ap.error("give --case, or --gemm")
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
+    if args.gemm:
+        return gemm(args.seconds, args.repeats, args.threads)
 
     setups = []
     for text in args.case:
