@@ -9,6 +9,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <numeric>
 #include <thread>
 #include <vector>
 
@@ -54,13 +55,11 @@ void fma_peak(int threads, double seconds) {
   for (int t = 1; t < threads; ++t) others.emplace_back([&rates, t, seconds] { rates[t] = fma_rate(seconds); });
   rates[0] = fma_rate(seconds);
   for (std::thread& t : others) t.join();
-  double total = 0;
-  for (double r : rates) total += r;
   es::bench::JsonLine()
       .add("probe", "fma_peak")
       .add("threads", threads)
       .add("packet_floats", kPacketSize)
-      .add("gflop_per_s", total)
+      .add("gflop_per_s", std::accumulate(rates.begin(), rates.end(), 0.0))
       .print();
 }
 
