@@ -68,26 +68,26 @@ EIGEN_ALWAYS_INLINE void store(const Epilogue& ep, const P& acc, float* c_ij, In
 }
 
 // C(i0 + [0, rows), j0 + [0, cols)) ← epilogue(Σ_p A(·, p) B(p, ·)), with A(i0 + r, p) at a[r + p * a_step] and
-// B(p, j0 + t) at b[p * b_step + t * b_col]. rows ≤ kMv packets, cols ≤ kTileCols; missing columns repeat the
-// last one, so that every load stays inside B. Each element is one multiply-add chain over p = 0, 1, …, k − 1.
-template <int kMv, Kind kKind>
+// B(p, j0 + t) at b[p * b_step + t * b_col]. rows ≤ kMv packets, cols ≤ kCols; missing columns repeat the last
+// one, so that every load stays inside B. Each element is one multiply-add chain over p = 0, 1, …, k − 1.
+template <int kMv, Kind kKind, int kCols>
 EIGEN_ALWAYS_INLINE void tile(const Epilogue& ep, Index k, const float* a, Index a_step, const float* b, Index b_step,
                               Index b_col, float* c, Index ldc, Index i0, Index j0, Index rows, Index cols) {
   using namespace Eigen::internal;
-  Index offset[kTileCols];
-  for (int t = 0; t < kTileCols; ++t) offset[t] = std::min<Index>(t, cols - 1) * b_col;
-  Packet acc[kTileCols][kMv];
-  for (int t = 0; t < kTileCols; ++t)
+  Index offset[kCols];
+  for (int t = 0; t < kCols; ++t) offset[t] = std::min<Index>(t, cols - 1) * b_col;
+  Packet acc[kCols][kMv];
+  for (int t = 0; t < kCols; ++t)
     for (int v = 0; v < kMv; ++v) acc[t][v] = pset1<Packet>(0.0f);
   for (Index p = 0; p < k; ++p, a += a_step, b += b_step) {
     Packet av[kMv];
     for (int v = 0; v < kMv; ++v) av[v] = ploadu<Packet>(a + v * kPacketSize);
-    for (int t = 0; t < kTileCols; ++t) {
+    for (int t = 0; t < kCols; ++t) {
       const Packet bt = pset1<Packet>(b[offset[t]]);
       for (int v = 0; v < kMv; ++v) acc[t][v] = pmadd(av[v], bt, acc[t][v]);
     }
   }
-  for (int t = 0; t < kTileCols; ++t) {
+  for (int t = 0; t < kCols; ++t) {
     if (t >= cols) break;
     for (int v = 0; v < kMv; ++v) {
       store<kKind>(ep, acc[t][v], c + v * kPacketSize + t * ldc, i0 + v * kPacketSize, j0 + t, rows - v * kPacketSize);
@@ -134,7 +134,17 @@ struct Operands {
 template <int kMv, Kind kKind>
 void panel_tile(const Epilogue& ep, Index k, const float* a, Index a_step, const Operands& o, float* c, Index ldc,
                 Index i, Index j, Index rows, Index cols) {
-  tile<kMv, kKind>(ep, k, a, a_step, o.b + j * o.b_col, o.b_step, o.b_col, c + i + j * ldc, ldc, i, j, rows, cols);
+  const float* b = o.b + j * o.b_col;
+  float* c_ij = c + i + j * ldc;
+  // A block's last columns, and products of 3 or 4 columns (an actor acting for 4 envs), on a tile just wide enough,
+  // rather than the full one computing repeats of their last column.
+  if (cols > kTileCols - 2) {
+    tile<kMv, kKind, kTileCols>(ep, k, a, a_step, b, o.b_step, o.b_col, c_ij, ldc, i, j, rows, cols);
+  } else if (cols > 2) {
+    tile<kMv, kKind, kTileCols - 2>(ep, k, a, a_step, b, o.b_step, o.b_col, c_ij, ldc, i, j, rows, cols);
+  } else {
+    tile<kMv, kKind, 2>(ep, k, a, a_step, b, o.b_step, o.b_col, c_ij, ldc, i, j, rows, cols);
+  }
 }
 
 // The block rows × cols of C. Row panels are packed where A's rows are not contiguous (a transposed A) or would
