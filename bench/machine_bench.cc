@@ -22,6 +22,9 @@ namespace {
 using Packet = Eigen::internal::packet_traits<float>::type;
 constexpr int kPacketSize = Eigen::internal::packet_traits<float>::size;
 
+// Where the chains' result goes, so that the compiler cannot drop them.
+volatile float g_chains_sum = 0;
+
 // Enough chains to cover the FMA latency on both of a core's FMA ports; few enough to stay in registers.
 constexpr int kChains = 12;
 
@@ -45,7 +48,7 @@ double fma_rate(double seconds) {
   } while (elapsed < seconds);
   float sum = 0;
   for (int c = 0; c < kChains; ++c) sum += predux(acc[c]);
-  if (sum == 0.0f) std::fprintf(stderr, "machine_bench: chains vanished\n");  // keeps the chains observable
+  g_chains_sum = sum;
   return static_cast<double>(blocks * kBlock * kChains * kPacketSize * 2) / elapsed * 1e-9;
 }
 
