@@ -164,6 +164,9 @@ void DistributedLearner::run(const std::atomic<bool>& stop) {
 // es-learner's checkpoint parts: agent | fleet env steps | the replay's insert count they were counted to |
 // the open train.csv window.
 void DistributedLearner::save_checkpoint() {
+  // An evaluation still running would die with a killed learner, and a resumed one would not run it again (its step
+  // is not past the checkpoint's): its row is written first, so the rows up to a checkpoint are all there.
+  record_evals(evaluator_->finish());
   write_checkpoint(run_.checkpoint("latest.ckpt"), kCheckpoint, config_, metrics_->wall_s(), [&](BinaryWriter& w) {
     agent_->save(w);
     w.pod<int64_t>(env_steps_);
