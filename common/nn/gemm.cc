@@ -287,7 +287,8 @@ void packed_product(Index m, Index n, Index k, const float* a, Index lda, const 
 
 Gemm::Gemm(Op op, Index m, Index n, Index k) : op_(op), m_(m), n_(n), k_(k) {
   if (m < 0 || n < 0 || k < 0) throw std::invalid_argument("Gemm: negative dimension");
-  // Below a few columns our tile would mostly compute repeated columns; Eigen's matrix-vector path wins there.
+  // From three columns on, the tiles (4 or 2 wide at a block's edge) read A once for all of them; one or two
+  // columns take the vector path below, or Eigen's matrix-vector one.
   blocked_ = m >= kBlockedMinRows && n >= kTileCols / 2;
   // One or two columns (acting, for one env or two) column by column on a taller register panel, in the blocked
   // kernel's arithmetic. Fewer rows than the blocked kernel takes (an actor's output layer) only where a partial
