@@ -29,10 +29,11 @@ struct ActorFlags {
   int actor_id = 0;
   int window = es::ReplaySinkOptions{}.window;
   // Small batches keep the weight lag short: while the replay's limiter holds actors back, each actor has a batch
-  // waiting there (on Hopper with 2 actors, 16 per message and weights published every 10 updates, ~90 updates of
-  // lag were measured; a fixed window of 4 gave ~185), and on loopback or a LAN the extra messages cost nothing
-  // that shows.
+  // waiting there, in a message of its own (on Hopper with 2 actors, 16 per message and weights published every 10
+  // updates, ~90 updates of lag were measured; a fixed window of 4 gave ~185). While the replay takes batches as
+  // they come, the sink packs them into fewer messages, each of which costs a thread wake-up (ReplaySink).
   int transitions_per_message = 16;
+  int max_transitions_per_message = es::ReplaySinkOptions{}.max_transitions_per_message;
   // Envs stepped in turn, with one batched policy forward pass per round: the weights are read from memory once
   // per round instead of once per env step.
   int envs = 1;
@@ -52,7 +53,13 @@ void add_actor_flags(CLI::App& app, ActorFlags& f) {
   app.add_option("--window", f.window,
                  "Unacknowledged batches in flight before the actor blocks (one while the replay's limiter holds them)")
       ->capture_default_str()->check(CLI::Range(1, 64));
-  app.add_option("--transitions-per-message", f.transitions_per_message, "Transitions per Transitions message")
+  app.add_option("--transitions-per-message", f.transitions_per_message,
+                 "Transitions per batch: each batch acts with one policy version, and goes in a message of its own "
+                 "while the replay's limiter holds this actor")
+      ->capture_default_str()->check(CLI::Range(1, 4096));
+  app.add_option("--max-transitions-per-message", f.max_transitions_per_message,
+                 "While the window is whole, batches are packed into messages of up to this many transitions (and "
+                 "--window batches)")
       ->capture_default_str()->check(CLI::Range(1, 4096));
   app.add_option("--envs", f.envs, "Envs this actor steps in turn, acting for all of them in one forward pass "
                  "(--transitions-per-message must be a multiple)")
@@ -99,7 +106,11 @@ int main(int argc, char** argv) {
                                 .algo = config.algo};
     es::ReplaySink sink(
         context, flags.replay, me,
-        {.window = flags.window, .envs = flags.envs, .connection = {.silence_s = flags.replay_timeout_s}}, log, stop);
+        {.window = flags.window,
+         .max_transitions_per_message = flags.max_transitions_per_message,
+         .envs = flags.envs,
+         .connection = {.silence_s = flags.replay_timeout_s}},
+        log, stop);
     es::WeightSubscriber weights(context, flags.learner, me, log);
     log->info("{} on {}: transitions to es-replay at {}, weights from es-learner at {}", peer_id, config.env,
               flags.replay, flags.learner);

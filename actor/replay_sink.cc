@@ -45,9 +45,10 @@ bool ReplaySink::pump(double timeout_s) {
       return true;
     case ReplayConnection::Event::kFreshSession:
       if (!in_flight_.empty()) {
-        log_->warn("{} unacknowledged batches were lost with the old replay", in_flight_.size());
+        log_->warn("{} unacknowledged messages were lost with the old replay", in_flight_.size());
         counters_.lost += static_cast<int64_t>(in_flight_.size());
         in_flight_.clear();
+        in_flight_batches_ = 0;
       }
       return true;
     case ReplayConnection::Event::kResumedSession:
@@ -59,7 +60,7 @@ bool ReplaySink::pump(double timeout_s) {
 void ReplaySink::on_ack(const wire::InsertAck& ack) {
   const auto it = std::find_if(in_flight_.begin(), in_flight_.end(),
                                [&](const InFlight& f) { return f.sequence == ack.sequence(); });
-  if (it == in_flight_.end()) return;  // a batch already written off
+  if (it == in_flight_.end()) return;  // a message already written off
   if (ack.accepted()) {
     ++counters_.acked;
     counters_.transitions_acked += it->transitions;
@@ -68,11 +69,11 @@ void ReplaySink::on_ack(const wire::InsertAck& ack) {
     ++counters_.refused;
     log_->warn("es-replay refused batch {}: {}", ack.sequence(), ack.error());
   }
+  in_flight_batches_ -= it->batches;
   in_flight_.erase(it);
 }
 
 void ReplaySink::add_episodes(const TransitionBatch& b, wire::Transitions* msg) {
-  msg->clear_episodes();
   for (Eigen::Index i = 0; i < b.size(); ++i) {
     OpenEpisode& open = open_[static_cast<size_t>(transitions_seen_++ % options_.envs)];
     open.episode_return += b.reward(i);
@@ -88,22 +89,39 @@ void ReplaySink::add_episodes(const TransitionBatch& b, wire::Transitions* msg) 
 }
 
 void ReplaySink::add(const TransitionBatch& batch) {
-  env_steps_ += batch.size();
   wire::Transitions& msg = *message_.mutable_transitions();
-  wire::encode(batch, &msg);
+  if (packed_ > 0 && msg.policy_version() != policy_version_) send_packed();
+  if (packed_ == 0) {
+    wire::encode(batch, &msg);
+    msg.clear_episodes();
+    msg.set_policy_version(policy_version_);
+  } else {
+    wire::append(batch, &msg);
+  }
   add_episodes(batch, &msg);
+  packed_ += batch.size();
+  ++packed_batches_;
+  env_steps_ += batch.size();
+  const bool full =
+      packed_ + batch.size() > options_.max_transitions_per_message || packed_batches_ >= options_.window;
+  if (window_ < options_.window || full) send_packed();
+}
+
+void ReplaySink::send_packed() {
+  wire::Transitions& msg = *message_.mutable_transitions();
   msg.set_env_steps(static_cast<uint64_t>(env_steps_));
-  msg.set_policy_version(policy_version_);
   // Acks are read only when the window is full: reading them as they come would cost a check of the socket per
-  // batch, and the window holds them meanwhile. Until it is sent: a replay that goes away at the moment of sending is
-  // waited for like a full window.
+  // message, and the window holds them meanwhile. Until it is sent: a replay that goes away at the moment of
+  // sending is waited for like a full window.
   for (;;) {
     const auto start = Clock::now();
     bool waited = false;
-    while (!connection_.in_session() || in_flight() >= window_) {
+    // A message of more batches than the window (which narrowed while they were packed) waits for an empty one.
+    while (!connection_.in_session() || (in_flight_batches_ > 0 && in_flight_batches_ + packed_batches_ > window_)) {
       if (stop_.load(std::memory_order_relaxed)) {
         if (waited) counters_.ack_wait_s += seconds_since(start);
         ++counters_.dropped;
+        packed_ = packed_batches_ = 0;
         return;
       }
       waited = true;
@@ -114,11 +132,14 @@ void ReplaySink::add(const TransitionBatch& batch) {
     msg.set_ack_wait_s(counters_.ack_wait_s);
     if (connection_.send(message_)) break;
   }
-  in_flight_.push_back({next_sequence_++, batch.size()});
+  in_flight_.push_back({next_sequence_++, packed_, packed_batches_});
+  in_flight_batches_ += packed_batches_;
   ++counters_.sent;
+  packed_ = packed_batches_ = 0;
 }
 
 void ReplaySink::drain(double timeout_s) {
+  if (packed_ > 0) send_packed();
   const auto start = Clock::now();
   while (!in_flight_.empty() && seconds_since(start) < timeout_s) pump(0.05);
 }

@@ -1,10 +1,14 @@
 #pragma once
-// An actor's TransitionSink over ZeroMQ: each add() sends one Transitions message to es-replay, which answers
-// with an InsertAck once the batch is stored. At most `window` batches are unacknowledged; add() blocks while
-// the window is full — the backpressure of a slow or rate-limited replay — and counts that time (ack_wait_s).
-// While the replay's rate limiter holds this actor's batches (their acks say `held`), the window is one batch:
-// the learner sets the pace then, so a wider window would only add batches waiting at the replay, each of them
-// weight lag. Every ack that comes back unheld widens it by one again, up to `window`.
+// An actor's TransitionSink over ZeroMQ: add() hands batches to es-replay in Transitions messages, which it
+// answers with an InsertAck once the message is stored. At most `window` batches are unacknowledged, whether they
+// went one per message or packed; add() blocks while the window is full — the backpressure of a slow or
+// rate-limited replay — and counts that time (ack_wait_s). While the replay's rate limiter holds this actor's
+// messages (their acks say `held`), the window is one batch, so each batch goes at once in a message of its own:
+// the learner sets the pace then, and anything more would only wait at the replay, as weight lag. Every ack that
+// comes back unheld widens it by one again, up to `window`. While it is whole, batches are packed into messages of
+// up to max_transitions_per_message (and `window` batches): each message costs the actor a wake-up of ZeroMQ's I/O
+// thread (15 µs measured on a KVM guest), and an actor running free gains from paying it less often. A message
+// carries one policy version, so a new version starts a new message; drain() sends what is packed.
 //
 // Sequence numbers run 1, 2, 3… for the life of the process, across replay restarts, so the replay counts the
 // batches it never received. When the replay restarts, the unacknowledged batches are written off as lost and
@@ -25,16 +29,19 @@ namespace es {
 
 struct ReplaySinkOptions {
   int window = 32;  // unacknowledged batches in flight, at most (es-actor's --window)
+  // While the window is whole, batches are packed into one message while the next still fits (es-actor's
+  // --max-transitions-per-message).
+  int max_transitions_per_message = 64;
   int envs = 1;     // the actor's envs, whose transitions come round-robin (ActorLoop): episodes are summed per env
   ReplayConnectionOptions connection;
 };
 
 struct ReplaySinkCounters {
-  int64_t sent = 0;      // batches
-  int64_t acked = 0;     // batches the replay stored
-  int64_t refused = 0;   // batches the replay acknowledged with an error
-  int64_t lost = 0;      // batches in flight when the replay restarted
-  int64_t dropped = 0;   // batches given up unsent because the actor was stopping
+  int64_t sent = 0;      // messages
+  int64_t acked = 0;     // messages the replay stored
+  int64_t refused = 0;   // messages the replay acknowledged with an error
+  int64_t lost = 0;      // messages in flight when the replay restarted
+  int64_t dropped = 0;   // messages given up unsent because the actor was stopping
   int64_t transitions_acked = 0;
   double ack_wait_s = 0;  // time add() spent blocked on a full window or an absent replay
 };
@@ -48,15 +55,19 @@ class ReplaySink final : public TransitionSink {
   // Blocks until the replay accepts this actor (or stop), saying every so often that it still waits. Throws
   // std::runtime_error when the replay refuses it, or when timeout_s > 0 passes with no replay answering.
   void connect(double timeout_s = 0);
-  // Sends the batch, first waiting for room in the window. Throws like connect().
+  // Packs the batch, or sends it (with what is packed), first waiting for room in the window. Throws like
+  // connect().
   void add(const TransitionBatch& batch) override;
-  // Waits up to timeout_s for the acknowledgements still owed (at shutdown).
+  // Sends what is packed, then waits up to timeout_s for the acknowledgements still owed (at shutdown).
   void drain(double timeout_s);
 
   // The version of the weights acting from now on (0: random actions), reported with each batch.
   void set_policy_version(uint64_t version) { policy_version_ = version; }
   const ReplaySinkCounters& counters() const { return counters_; }
-  int in_flight() const { return static_cast<int>(in_flight_.size()); }
+  // Batches sent and not yet acknowledged.
+  int in_flight() const { return in_flight_batches_; }
+  // Transitions packed into the next message, not yet sent.
+  int64_t packed() const { return packed_; }
   // The window in force: options.window, or less after acks that the limiter held.
   int window() const { return window_; }
 
@@ -65,6 +76,8 @@ class ReplaySink final : public TransitionSink {
   bool pump(double timeout_s);
   void on_ack(const wire::InsertAck& ack);
   void add_episodes(const TransitionBatch& batch, wire::Transitions* msg);
+  // Sends the packed message, first waiting for room in the window.
+  void send_packed();
 
   ReplayConnection connection_;
   ReplaySinkOptions options_;
@@ -74,11 +87,15 @@ class ReplaySink final : public TransitionSink {
   struct InFlight {
     uint64_t sequence;
     int64_t transitions;
+    int batches;
   };
-  std::deque<InFlight> in_flight_;  // in sequence order
+  std::deque<InFlight> in_flight_;  // messages, in sequence order
+  int in_flight_batches_ = 0;
   int window_;
   uint64_t next_sequence_ = 1;
   uint64_t policy_version_ = 0;
+  int64_t packed_ = 0;  // transitions in message_ waiting to be sent, in packed_batches_ batches
+  int packed_batches_ = 0;
   int64_t env_steps_ = 0;
   struct OpenEpisode {
     double episode_return = 0;

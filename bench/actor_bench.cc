@@ -11,11 +11,13 @@
 //                           state bit for bit; a piece restarts with the envs' reset_physics. The work an actor
 //                           cannot avoid: the controls matter (an untrained policy's nearly constant actions make
 //                           other contacts than uniform random ones).
-// Rounds interleave the modes; one JSON line per env, mode and round. With --envs N the actor steps N envs in turn,
+// Rounds interleave the modes; one JSON line per env, mode and round. The actor's lines also carry its ratios within
+// the round: over_raw (over this round's raw) and over_same (over the replay of that very window, timed right
+// after it), so a drift of the machine's speed between rounds cancels in them. With --envs N the actor steps N envs in turn,
 // acting for all of them in one batched forward pass (es-actor's --envs); its rates count env steps.
-// With --replay (one env), actor_sent steps the same ActorLoop into es-actor's ReplaySink, sending every batch over
-// ZeroMQ to the es-replay there and reading its acks: es-actor's loop less its weight polling. Its steps are
-// replayed too.
+// With --replay (one env), actor_sent steps the same ActorLoop into es-actor's ReplaySink, with es-actor's defaults
+// for packing batches into messages, sending them over ZeroMQ to the es-replay there and reading its acks:
+// es-actor's loop less its weight polling. Its steps are replayed too.
 // With --policy (one env), every mode runs twice in each round: acting with a freshly initialized policy, and with a
 // trained one (a run's policy.bin). The two make different physics: an untrained TD3 policy's nearly constant
 // actions hold a HalfCheetah on the ground in two contacts and fell a Hopper within 30 steps, where a trained one
@@ -32,6 +34,7 @@
 #include <iterator>
 #include <map>
 #include <memory>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -218,6 +221,10 @@ int main(int argc, char** argv) {
   app.add_option("--repeats", repeats, "Rounds")->capture_default_str();
   app.add_option("--transitions-per-message", transitions_per_message, "The actor's batch (es-actor's default)")
       ->capture_default_str();
+  es::ReplaySinkOptions sending;
+  app.add_option("--max-transitions-per-message", sending.max_transitions_per_message,
+                 "Batches packed per message while the replay takes them as they come (es-actor's default)")
+      ->capture_default_str();
   app.add_option("--envs", num_envs, "Envs the actor steps in turn, one batched forward pass per round (es-actor's "
                  "--envs)")->capture_default_str()->check(CLI::Range(1, 256));
   std::string policy_path;
@@ -288,11 +295,12 @@ int main(int argc, char** argv) {
       };
       s.actor_n = es::bench::calibrate(act, seconds);
       if (!replay.empty() && !replay_sink) {
+        sending.envs = num_envs;
         replay_sink = std::make_unique<es::ReplaySink>(
             context, replay,
             es::wire::Identity{.role = es::wire::ROLE_ACTOR, .peer_id = "bench-actor", .env_id = id,
                                .obs_dim = spec.obs_dim, .act_dim = spec.act_dim, .algo = config.algo},
-            es::ReplaySinkOptions{.envs = num_envs}, spdlog::stderr_color_mt("bench-actor"), stop);
+            sending, spdlog::stderr_color_mt("bench-actor"), stop);
         replay_sink->connect(kConnectWaitS);  // es-actor waits without limit by default; a benchmark does not
         replay_sink->set_policy_version(1);
       }
@@ -318,36 +326,45 @@ int main(int argc, char** argv) {
     }
     for (int round = 0; round < repeats; ++round) {
       for (Setup& s : setups) {
-        auto print = [&](const char* mode, double rate) {
-          es::bench::JsonLine()
-              .add("env", s.env)
-              .add("policy", s.policy)
-              .add("mode", mode)
-              .add("steps_per_s", rate)
-              .print();
+        auto line = [&](const char* mode, double rate) {
+          return es::bench::JsonLine().add("env", s.env).add("policy", s.policy).add("mode", mode).add(
+              "steps_per_s", rate);
         };
         // One actor step is a round: one env step in each env.
         const double actor_steps = static_cast<double>(s.actor_n * num_envs);
         auto timed_window = [&](es::TransitionSink& to) {
           for (RecordingEnv* r : s.recorders) r->begin_window(s.actor_n);
           auto act = [&] { s.actor->step(to); };  // es-actor's loop, less its weight polling
-          const double rate = actor_steps / es::bench::time_loop(act, s.actor_n);
+          const double seconds = es::bench::time_loop(act, s.actor_n);
           for (RecordingEnv* r : s.recorders) r->end_window();
-          return rate;
+          return seconds;
+        };
+        // The physics of exactly the steps the actor took in the window just timed.
+        auto replayed_window = [&] {
+          std::vector<Piece> pieces;
+          for (RecordingEnv* r : s.recorders) std::ranges::move(r->take_pieces(), std::back_inserter(pieces));
+          const auto start = es::bench::Clock::now();
+          for (const Piece& piece : pieces) s.replay->replay(piece);
+          return es::bench::seconds_since(start);
         };
         auto raw = [&] { s.raw->random_step(s.episode_steps); };
-        print("raw", static_cast<double>(s.raw_n) / es::bench::time_loop(raw, s.raw_n));
-        const double noop_rate = timed_window(sink);
-        const double sent_rate = replay_sink ? timed_window(*replay_sink) : 0.0;
-        // The physics of exactly the steps the actor just took, in its windows of this round.
-        std::vector<Piece> pieces;
-        for (RecordingEnv* r : s.recorders) std::ranges::move(r->take_pieces(), std::back_inserter(pieces));
-        const auto start = es::bench::Clock::now();
-        for (const Piece& piece : pieces) s.replay->replay(piece);
-        const double replay_s = es::bench::seconds_since(start);
-        print("raw_actor_trajectories", actor_steps * (replay_sink ? 2 : 1) / replay_s);
-        print("actor_noop", noop_rate);
-        if (replay_sink) print("actor_sent", sent_rate);
+        const double raw_rate = static_cast<double>(s.raw_n) / es::bench::time_loop(raw, s.raw_n);
+        line("raw", raw_rate).print();
+        double replayed_s = 0;
+        const auto window = [&](const char* mode, es::TransitionSink& to) {
+          const double acting_s = timed_window(to);
+          const double same_s = replayed_window();
+          replayed_s += same_s;
+          return line(mode, actor_steps / acting_s)
+              .add("over_raw", actor_steps / acting_s / raw_rate)
+              .add("over_same", same_s / acting_s);
+        };
+        const es::bench::JsonLine noop = window("actor_noop", sink);
+        std::optional<es::bench::JsonLine> sent;
+        if (replay_sink) sent = window("actor_sent", *replay_sink);
+        line("raw_actor_trajectories", actor_steps * (replay_sink ? 2 : 1) / replayed_s).print();
+        noop.print();
+        if (sent) sent->print();
       }
     }
     return 0;

@@ -16,7 +16,7 @@ Sections (each figure is a median of several repeats, or of several windows of o
             to a real es-replay, in the same rounds as raw MuJoCo rollouts of the same model (random controls, and
             the actor's own recorded ones); with 1 and 4 envs per actor (es-actor --envs); acting with a freshly
             initialized policy and with a trained one (bench/policies/, from es-train runs), whose controls make
-            other physics
+            other physics; its ratios are medians of each round's own ratio
   replay    es-replay over loopback: ingest with 1/2/4 connections, learner sampling, p50/p99 latency of a
             256-batch, bytes per stored transition
   e2e       deploy/es-launch with 1 and 2 actors: env steps/s, updates/s, weight lag (from fleet.csv)
@@ -294,8 +294,12 @@ def actor(p, tmp):
             out.append({"env": env, "envs": envs, "policy": policy, "raw_steps_per_s": rate["raw"],
                         "raw_actor_trajectories_steps_per_s": rate["raw_actor_trajectories"],
                         "actor_noop_steps_per_s": rate["actor_noop"], "actor_sent_steps_per_s": rate["actor_sent"],
-                        "sent_ratio": rate["actor_sent"] / rate["raw"],
-                        "sent_ratio_same_controls": rate["actor_sent"] / rate["raw_actor_trajectories"],
+                        # Medians of the ratios within each round (bench/actor_bench pairs them in time).
+                        "noop_ratio_same_controls": median([l["over_same"] for l in mine
+                                                            if l["mode"] == "actor_noop"]),
+                        "sent_ratio": median([l["over_raw"] for l in mine if l["mode"] == "actor_sent"]),
+                        "sent_ratio_same_controls": median([l["over_same"] for l in mine
+                                                            if l["mode"] == "actor_sent"]),
                         "raw_episode_steps": next(l["steps"] for l in mine if l["mode"] == "episode_steps")})
     return out
 
@@ -492,7 +496,9 @@ def report(info, profile, res):
                   "resetting at the actor's mean episode length; 'raw same' stepping again exactly the steps the actor "
                   "took in the round, from their recorded states with their controls (the physics the actor cannot "
                   "avoid, checked bit for bit); the actor acting with a freshly initialized policy, or a trained one "
-                  "(bench/policies/); ActorLoop into a sink that drops the batches, then sending them",
+                  "(bench/policies/); ActorLoop into a sink that drops the batches, then sending them (es-actor's "
+                  "defaults: 16 per batch, packed 64 per message). Rates are medians over rounds; ratios are medians "
+                  "of each round's own ratio, a window over that round's raw and over its own replay timed right after",
                   f"  {'env':<16}{'envs':>5}{'policy':>8}{'episode':>8}{'raw':>9}{'raw same':>10}{'ActorLoop':>11}"
                   f"{'/same':>6}{'sending to es-replay':>22}{'/raw':>7}{'/same':>7}"]
         for a in res["actor"]:
@@ -500,7 +506,7 @@ def report(info, profile, res):
                          f"{a['raw_steps_per_s']:>9.0f}"
                          f"{a['raw_actor_trajectories_steps_per_s']:>10.0f}"
                          f"{a['actor_noop_steps_per_s']:>11.0f}"
-                         f"{100 * a['actor_noop_steps_per_s'] / a['raw_actor_trajectories_steps_per_s']:>5.0f}%"
+                         f"{100 * a['noop_ratio_same_controls']:>5.0f}%"
                          f"{a['actor_sent_steps_per_s']:>22.0f}"
                          f"{100 * a['sent_ratio']:>6.0f}%{100 * a['sent_ratio_same_controls']:>6.0f}%  " +
                          check(f"actor {a['env']}, {a['envs']} env(s), {a['policy']} policy (sending included) / raw",

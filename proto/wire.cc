@@ -11,13 +11,14 @@ namespace {
 
 static_assert(sizeof(float) == 4, "the wire carries IEEE-754 float32");
 
-void put_floats(const Matrix& m, std::string* out) {
-  out->assign(reinterpret_cast<const char*>(m.data()), sizeof(float) * static_cast<size_t>(m.size()));
+void append_floats(const Matrix& m, std::string* out) {
+  out->append(reinterpret_cast<const char*>(m.data()), sizeof(float) * static_cast<size_t>(m.size()));
 }
 
-void put_flags(const Matrix& m, std::string* out) {
-  out->resize(static_cast<size_t>(m.size()));
-  for (Eigen::Index i = 0; i < m.size(); ++i) (*out)[static_cast<size_t>(i)] = m(i) != 0.0f ? 1 : 0;
+void append_flags(const Matrix& m, std::string* out) {
+  const size_t at = out->size();
+  out->resize(at + static_cast<size_t>(m.size()));
+  for (Eigen::Index i = 0; i < m.size(); ++i) (*out)[at + static_cast<size_t>(i)] = m(i) != 0.0f ? 1 : 0;
 }
 
 // Copies a float field into m (rows x count); empty on success.
@@ -63,14 +64,26 @@ std::string decode_common(const Message& msg, int obs_dim, int act_dim, Transiti
   return validate(*out, obs_dim, act_dim);
 }
 
+// Columns are transitions, so appending each field's bytes appends the batch's transitions.
 template <typename Message>
-void encode_common(const TransitionBatch& b, Message* out) {
-  out->set_count(static_cast<uint32_t>(b.size()));
-  put_floats(b.obs, out->mutable_obs());
-  put_floats(b.action, out->mutable_action());
-  put_floats(b.reward, out->mutable_reward());
-  put_floats(b.next_obs, out->mutable_next_obs());
-  put_flags(b.terminated, out->mutable_terminated());
+void append_common(const TransitionBatch& b, Message* out) {
+  out->set_count(out->count() + static_cast<uint32_t>(b.size()));
+  append_floats(b.obs, out->mutable_obs());
+  append_floats(b.action, out->mutable_action());
+  append_floats(b.reward, out->mutable_reward());
+  append_floats(b.next_obs, out->mutable_next_obs());
+  append_flags(b.terminated, out->mutable_terminated());
+}
+
+// Empties the transitions but keeps the fields' buffers, so a reused message allocates once.
+template <typename Message>
+void clear_common(Message* out) {
+  out->set_count(0);
+  out->mutable_obs()->clear();
+  out->mutable_action()->clear();
+  out->mutable_reward()->clear();
+  out->mutable_next_obs()->clear();
+  out->mutable_terminated()->clear();
 }
 
 }  // namespace
@@ -129,15 +142,24 @@ bool parse(const void* data, size_t size, Envelope* out, std::string* error) {
 std::string serialize(const Envelope& envelope) { return envelope.SerializeAsString(); }
 
 void encode(const TransitionBatch& batch, Transitions* out) {
-  encode_common(batch, out);
-  put_flags(batch.truncated, out->mutable_truncated());
+  clear_common(out);
+  out->mutable_truncated()->clear();
+  append(batch, out);
+}
+
+void append(const TransitionBatch& batch, Transitions* out) {
+  append_common(batch, out);
+  append_flags(batch.truncated, out->mutable_truncated());
 }
 
 std::string decode(const Transitions& msg, int obs_dim, int act_dim, TransitionBatch* out) {
   return decode_common(msg, obs_dim, act_dim, out);
 }
 
-void encode(const TransitionBatch& batch, SampleReply* out) { encode_common(batch, out); }
+void encode(const TransitionBatch& batch, SampleReply* out) {
+  clear_common(out);
+  append_common(batch, out);
+}
 
 std::string decode(const SampleReply& msg, int obs_dim, int act_dim, TransitionBatch* out) {
   return decode_common(msg, obs_dim, act_dim, out);

@@ -39,6 +39,8 @@ std::string serialize(const Envelope& envelope);
 // TransitionBatch <-> Transitions / SampleReply. The decoders check every length against the dimensions and the
 // contents with validate(); they return an empty string on success, otherwise the reason for refusal.
 void encode(const TransitionBatch& batch, Transitions* out);
+// Adds the batch's transitions after those `out` holds (one message carrying several batches).
+void append(const TransitionBatch& batch, Transitions* out);
 std::string decode(const Transitions& msg, int obs_dim, int act_dim, TransitionBatch* out);
 void encode(const TransitionBatch& batch, SampleReply* out);
 std::string decode(const SampleReply& msg, int obs_dim, int act_dim, TransitionBatch* out);

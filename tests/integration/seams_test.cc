@@ -107,11 +107,24 @@ TransitionBatch batch_of(int n) {
   return b;
 }
 
+// Samples batches of `batch` until the replay has reported `count` episodes (or 5 s pass); the episodes reported.
+std::vector<wire::EpisodeStat> sample_episodes(ReplaySource& source, int batch, size_t count) {
+  TransitionBatch out;
+  std::vector<wire::EpisodeStat> episodes;
+  for (auto until = std::chrono::steady_clock::now() + 5s;
+       episodes.size() < count && std::chrono::steady_clock::now() < until;) {
+    source.next(batch, &out);
+    source.take_episodes(&episodes);
+  }
+  return episodes;
+}
+
 TEST(ReplaySink, AFullWindowBlocksAddUntilStoppedAndEachStoredBatchIsAcked) {
   ServerThread replay;
   zmq::context_t context;
   std::atomic<bool> stop{false};
-  ReplaySink sink(context, replay.actors(), identity(wire::ROLE_ACTOR, "actor-0"), {.window = 2}, quiet_log(), stop);
+  ReplaySink sink(context, replay.actors(), identity(wire::ROLE_ACTOR, "actor-0"),
+                  {.window = 2, .max_transitions_per_message = 8}, quiet_log(), stop);
   sink.connect();
   ASSERT_EQ(sink.counters().sent, 0);
   // 3 batches of 8 are stored (the limiter lets inserts through up to 17 transitions), the next 2 are held and
@@ -171,7 +184,8 @@ TEST(ReplaySink, CarriesOnAcrossAReplayRestartCountingTheBatchesInFlightAsLost) 
   auto replay = std::make_unique<ServerThread>();
   const int port = replay->actor_port();
   ReplaySink sink(context, replay->actors(), identity(wire::ROLE_ACTOR, "actor-0"),
-                  {.window = 2, .connection = {.silence_s = 0.3, .hello_every_s = 0.1}}, quiet_log(), stop);
+                  {.window = 2, .max_transitions_per_message = 8, .connection = {.silence_s = 0.3, .hello_every_s = 0.1}},
+                  quiet_log(), stop);
   sink.connect();
   for (int i = 0; i < 5; ++i) sink.add(batch_of(8));  // 3 stored, 2 held in flight
   replay->wait_for([](const auto& s) { return s.held_inserts == 2; });
@@ -200,6 +214,7 @@ TEST(ReplaySource, KeepsPrefetchRequestsInFlightAndServesBatches) {
   ReplaySink sink(context, replay.actors(), identity(wire::ROLE_ACTOR, "actor-0"), {}, quiet_log(), stop);
   sink.connect();
   for (int i = 0; i < 8; ++i) sink.add(batch_of(10));
+  sink.drain(0);  // sends the last batches packed
   bool got = false;
   for (until = std::chrono::steady_clock::now() + 5s; !got && std::chrono::steady_clock::now() < until;)
     got = source.next(16, &out);
@@ -208,23 +223,76 @@ TEST(ReplaySource, KeepsPrefetchRequestsInFlightAndServesBatches) {
   EXPECT_EQ(out.reward(0), 1.0f);
   ASSERT_TRUE(source.has_stats());
   EXPECT_GE(source.stats().inserted(), 64u) << "sampling starts at the replay's min size";
-  std::vector<wire::EpisodeStat> episodes;
-  for (until = std::chrono::steady_clock::now() + 5s;
-       episodes.size() < 8 && std::chrono::steady_clock::now() < until;) {
-    source.next(16, &out);
-    source.take_episodes(&episodes);
-  }
+  const std::vector<wire::EpisodeStat> episodes = sample_episodes(source, 16, 8);
   ASSERT_EQ(episodes.size(), 8u) << "each batch ended one episode, each reported once";
   EXPECT_EQ(episodes[0].length(), 10u);
   EXPECT_DOUBLE_EQ(episodes[0].episode_return(), 10.0);
   EXPECT_FALSE(episodes[0].terminated());
 }
 
+TEST(ReplaySink, PacksBatchesWhileTheReplayTakesThemAsTheyComeAndStartsAMessageForEachPolicyVersion) {
+  ServerThread replay(/*min_size=*/8, /*error_buffer=*/1000);
+  zmq::context_t context;
+  std::atomic<bool> stop{false};
+  ReplaySink sink(context, replay.actors(), identity(wire::ROLE_ACTOR, "actor-0"),
+                  {.max_transitions_per_message = 32}, quiet_log(), stop);
+  sink.connect();
+  for (int i = 0; i < 3; ++i) sink.add(batch_of(8));
+  EXPECT_EQ(sink.counters().sent, 0);
+  EXPECT_EQ(sink.packed(), 24);
+  sink.add(batch_of(8));  // 32: no room for another batch
+  EXPECT_EQ(sink.counters().sent, 1);
+  sink.add(batch_of(8));
+  EXPECT_EQ(replay.wait_for([](const auto& s) { return s.inserted == 32; }).inserted, 32);
+  sink.set_policy_version(7);
+  sink.add(batch_of(8));  // the version-0 batch goes first, in a message of its own
+  EXPECT_EQ(sink.counters().sent, 2);
+  EXPECT_EQ(sink.packed(), 8);
+  sink.drain(3.0);
+  EXPECT_EQ(sink.counters().sent, 3);
+  EXPECT_EQ(sink.counters().acked, 3);
+  EXPECT_EQ(sink.counters().transitions_acked, 48);
+  const ReplayServerStats s = replay.wait_for([](const auto& s) { return s.inserted == 48; });
+  EXPECT_EQ(s.inserted, 48);
+  EXPECT_EQ(s.refusals.total, 0u);
+
+  ReplaySource source(context, replay.learners(), identity(wire::ROLE_LEARNER, "learner"), {.wait_s = 0.05},
+                      quiet_log());
+  const std::vector<wire::EpisodeStat> episodes = sample_episodes(source, 4, 6);
+  ASSERT_EQ(episodes.size(), 6u) << "each batch ended an episode, packed or not";
+  for (const wire::EpisodeStat& e : episodes) EXPECT_EQ(e.length(), 8u);
+  ASSERT_TRUE(source.has_stats());
+  ASSERT_EQ(source.stats().actors_size(), 1);
+  EXPECT_EQ(source.stats().actors(0).policy_version(), 7u);
+  EXPECT_EQ(source.stats().actors(0).env_steps(), 48u);
+}
+
+TEST(ReplaySink, APackedMessageHoldsAtMostAWindowOfBatches) {
+  ServerThread replay(/*min_size=*/8, /*error_buffer=*/1000);
+  zmq::context_t context;
+  std::atomic<bool> stop{false};
+  ReplaySink sink(context, replay.actors(), identity(wire::ROLE_ACTOR, "actor-0"),
+                  {.window = 2, .max_transitions_per_message = 64}, quiet_log(), stop);
+  sink.connect();
+  sink.add(batch_of(8));
+  EXPECT_EQ(sink.counters().sent, 0);
+  sink.add(batch_of(8));
+  EXPECT_EQ(sink.counters().sent, 1) << "two batches fill a window of two";
+  EXPECT_EQ(sink.in_flight(), 2);
+  sink.add(batch_of(8));
+  EXPECT_EQ(sink.packed(), 8);
+  sink.drain(3.0);
+  EXPECT_EQ(sink.counters().acked, 2);
+  EXPECT_EQ(sink.counters().transitions_acked, 24);
+  EXPECT_EQ(sink.in_flight(), 0);
+}
+
 TEST(ReplaySink, SumsTheEpisodesOfAnActorsEnvsApart) {
   ServerThread replay(/*min_size=*/8, /*error_buffer=*/1000);
   zmq::context_t context;
   std::atomic<bool> stop{false};
-  ReplaySink sink(context, replay.actors(), identity(wire::ROLE_ACTOR, "actor-0"), {.envs = 2}, quiet_log(), stop);
+  ReplaySink sink(context, replay.actors(), identity(wire::ROLE_ACTOR, "actor-0"),
+                  {.max_transitions_per_message = 6, .envs = 2}, quiet_log(), stop);
   sink.connect();
   // Round-robin from two envs: env 0 earns 1 a step and ends its episode (terminated) at its 3rd step, env 1
   // earns 10 a step and is cut by the time limit at its 5th; the batches split both episodes.
@@ -238,13 +306,7 @@ TEST(ReplaySink, SumsTheEpisodesOfAnActorsEnvsApart) {
   sink.add(second);
   ReplaySource source(context, replay.learners(), identity(wire::ROLE_LEARNER, "learner"), {.wait_s = 0.05},
                       quiet_log());
-  TransitionBatch out;
-  std::vector<wire::EpisodeStat> episodes;
-  for (auto until = std::chrono::steady_clock::now() + 5s;
-       episodes.size() < 2 && std::chrono::steady_clock::now() < until;) {
-    source.next(4, &out);
-    source.take_episodes(&episodes);
-  }
+  const std::vector<wire::EpisodeStat> episodes = sample_episodes(source, 4, 2);
   ASSERT_EQ(episodes.size(), 2u);
   EXPECT_EQ(episodes[0].length(), 3u);
   EXPECT_DOUBLE_EQ(episodes[0].episode_return(), 3.0);

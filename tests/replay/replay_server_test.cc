@@ -314,7 +314,7 @@ TEST(ReplayServer, AnActorsWindowNarrowsToOneBatchWhileTheLimiterHoldsItAndWiden
   ReplaySink sink(context, server->actor_endpoint(),
                   {.role = wire::ROLE_ACTOR, .peer_id = "actor-0", .env_id = "Test-v0", .obs_dim = kObs,
                    .act_dim = kAct, .algo = "td3"},
-                  {.window = 4}, quiet_logger(), stop);
+                  {.window = 4, .max_transitions_per_message = 8}, quiet_logger(), stop);
   sink.connect();
   uint64_t request = 1;
   const auto sample = [&](int times) {
@@ -334,6 +334,79 @@ TEST(ReplayServer, AnActorsWindowNarrowsToOneBatchWhileTheLimiterHoldsItAndWiden
   EXPECT_EQ(sink.counters().acked, 10);
   EXPECT_EQ(sink.window(), 4) << "each ack of a batch stored at once widens it by one";
   EXPECT_EQ(server->stats().held_inserts, 0u);
+}
+
+// An actor's ReplaySink packing batches of 8 into messages of up to 16, against a replay whose limiter (1 sample
+// per insert, error buffer 16) lets a message land while diff <= 17, and a learner sampling 16 at a time.
+class PackingActor {
+ public:
+  explicit PackingActor(int window)
+      : server_(config(/*min_size=*/1, /*samples_per_insert=*/1, /*error_buffer=*/16)),
+        learner_(context_, server_->learner_endpoint(), "learner-0"),
+        sink_(context_, server_->actor_endpoint(),
+              {.role = wire::ROLE_ACTOR, .peer_id = "actor-0", .env_id = "Test-v0", .obs_dim = kObs, .act_dim = kAct,
+               .algo = "td3"},
+              {.window = window, .max_transitions_per_message = 16}, quiet_logger(), stop_) {
+    learner_.send(hello(wire::ROLE_LEARNER, "learner-0"));
+    EXPECT_TRUE(learner_.hello_reply().accepted());
+    sink_.connect();
+  }
+  ReplaySink& sink() { return sink_; }
+  ReplayServer& server() { return *server_; }
+  void add() {
+    sink_.add(numbered(next_, 8));
+    next_ += 8;
+  }
+  void sample() {
+    learner_.send(sample_request(request_++, 16));
+    EXPECT_TRUE(learner_.sample_reply().error().empty());
+  }
+  // Lets the one held message land, once it is held (a sample arriving first would let it land unheld); true
+  // when the replay has stored `inserted_after` transitions then.
+  bool release(int64_t inserted_after) {
+    if (!eventually(*server_, [](const ReplayServerStats& s) { return s.held_inserts == 1; })) return false;
+    sample();
+    return eventually(*server_, [&](const ReplayServerStats& s) { return s.inserted == inserted_after; });
+  }
+
+ private:
+  zmq::context_t context_{1};
+  RunningServer server_;
+  Peer learner_;
+  const std::atomic<bool> stop_{false};
+  ReplaySink sink_;
+  int64_t next_ = 0;
+  uint64_t request_ = 1;
+};
+
+TEST(ReplayServer, AnActorPacksBatchesIntoMessagesOnlyWhileItsWindowIsWhole) {
+  PackingActor actor(/*window=*/2);  // batches: so a message holds 2 of them
+  ReplaySink& sink = actor.sink();
+  for (int i = 0; i < 6; ++i) actor.add();  // 3 messages of 2 batches: 2 land at once (diff 32), the 3rd is held
+  EXPECT_EQ(sink.counters().sent, 3);
+  ASSERT_TRUE(actor.release(48));
+  actor.add();
+  EXPECT_EQ(sink.packed(), 8) << "no ack read so far says held";
+  actor.add();  // the 4th message, held; ack 3 (held), read to make room, narrows the window to one batch
+  EXPECT_EQ(sink.counters().sent, 4);
+  EXPECT_EQ(sink.window(), 1);
+  ASSERT_TRUE(actor.release(64));
+  actor.add();
+  EXPECT_EQ(sink.counters().sent, 5) << "with a window of one batch, each batch goes at once";
+  EXPECT_EQ(sink.packed(), 0);
+  ASSERT_TRUE(actor.release(72));
+  actor.add();  // held too
+  ASSERT_TRUE(actor.release(80));
+  actor.sample();  // diff 0: the next batches land at once
+  actor.add();
+  actor.add();  // alone too (it was not packed), but ack 7, read to make room, is unheld and makes the window whole
+  EXPECT_EQ(sink.counters().sent, 8);
+  EXPECT_EQ(sink.window(), 2);
+  actor.add();
+  EXPECT_EQ(sink.packed(), 8) << "with the window whole again, batches are packed";
+  sink.drain(3.0);  // sends it: it lands at once (diff 16)
+  EXPECT_EQ(sink.counters().acked, 9);
+  EXPECT_EQ(actor.server().stats().refusals.total, 0u);
 }
 
 TEST(ReplayServer, RefusesBadInputCountsItAndKeepsServingAWellFormedActor) {

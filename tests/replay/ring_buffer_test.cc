@@ -87,12 +87,7 @@ TEST(RingBuffer, SnapshotRoundTripPreservesOrderAfterWrapping) {
   const std::vector<int64_t> idx = {0, 1, 2, 3};
   rb.gather(idx, &a);
   restored.gather(idx, &b);
-  EXPECT_EQ(a.obs, b.obs);
-  EXPECT_EQ(a.action, b.action);
-  EXPECT_EQ(a.reward, b.reward);
-  EXPECT_EQ(a.next_obs, b.next_obs);
-  EXPECT_EQ(a.terminated, b.terminated);
-  EXPECT_EQ(a.truncated, b.truncated);
+  test::expect_same_transitions(a, b);
   // The restored ring keeps overwriting the oldest first.
   restored.add(numbered(6, 1));
   restored.gather(std::vector<int64_t>{0}, &b);

@@ -74,12 +74,7 @@ TEST(Snapshot, RoundTripsAWrappedBufferAndEveryCounter) {
   EXPECT_EQ(restored.buffer.size(), 8);
   EXPECT_EQ(restored.buffer.total_added(), 13);
   const TransitionBatch a = contents(original.buffer), b = contents(restored.buffer);
-  EXPECT_EQ(a.obs, b.obs);
-  EXPECT_EQ(a.action, b.action);
-  EXPECT_EQ(a.reward, b.reward);
-  EXPECT_EQ(a.next_obs, b.next_obs);
-  EXPECT_EQ(a.terminated, b.terminated);
-  EXPECT_EQ(a.truncated, b.truncated);
+  test::expect_same_transitions(a, b);
   EXPECT_EQ(b.reward(0), 50.0f) << "oldest first: transitions 5..12 survive";
   EXPECT_EQ(restored.limiter.inserts(), 13);
   EXPECT_EQ(restored.limiter.samples(), 40);

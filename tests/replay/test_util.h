@@ -1,5 +1,7 @@
 #pragma once
-// Helpers shared by the replay tests.
+// Transition helpers shared by the replay and wire tests.
+
+#include <gtest/gtest.h>
 
 #include "common/transition.h"
 
@@ -20,6 +22,16 @@ inline TransitionBatch numbered(int first, int n, int obs_dim = 3, int act_dim =
     b.truncated(i) = (first + i) % 5 == 0;
   }
   return b;
+}
+
+// Every field of a equals b's.
+inline void expect_same_transitions(const TransitionBatch& a, const TransitionBatch& b) {
+  EXPECT_EQ(a.obs, b.obs);
+  EXPECT_EQ(a.action, b.action);
+  EXPECT_EQ(a.reward, b.reward);
+  EXPECT_EQ(a.next_obs, b.next_obs);
+  EXPECT_EQ(a.terminated, b.terminated);
+  EXPECT_EQ(a.truncated, b.truncated);
 }
 
 }  // namespace es::test

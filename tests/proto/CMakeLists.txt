@@ -1,0 +1,1 @@
+es_add_test(proto_test SOURCES wire_test.cc LIBS es_proto)

@@ -1,0 +1,55 @@
+// proto/wire: TransitionBatch to Transitions and back, one batch or several packed in one message.
+
+#include "proto/wire.h"
+
+#include <gtest/gtest.h>
+
+#include "tests/replay/test_util.h"
+
+namespace es {
+namespace {
+
+using test::expect_same_transitions;
+using test::numbered;
+
+constexpr int kObs = 3, kAct = 2;
+
+TEST(Wire, AppendedBatchesComeBackAsOneBatchInOrder) {
+  wire::Transitions msg;
+  wire::encode(numbered(0, 4), &msg);
+  wire::append(numbered(4, 3), &msg);
+  wire::append(numbered(7, 5), &msg);
+  EXPECT_EQ(msg.count(), 12u);
+  TransitionBatch out;
+  ASSERT_EQ(wire::decode(msg, kObs, kAct, &out), "");
+  expect_same_transitions(out, numbered(0, 12));
+}
+
+TEST(Wire, EncodeStartsTheMessageOverWhatItHeld) {
+  wire::Transitions msg;
+  wire::encode(numbered(0, 6), &msg);
+  wire::append(numbered(6, 6), &msg);
+  wire::encode(numbered(20, 2), &msg);
+  TransitionBatch out;
+  ASSERT_EQ(wire::decode(msg, kObs, kAct, &out), "");
+  expect_same_transitions(out, numbered(20, 2));
+
+  wire::SampleReply reply;
+  wire::encode(numbered(0, 6), &reply);
+  wire::encode(numbered(30, 3), &reply);
+  ASSERT_EQ(wire::decode(reply, kObs, kAct, &out), "");
+  TransitionBatch want = numbered(30, 3);
+  want.truncated.setZero();  // samples do not carry it
+  expect_same_transitions(out, want);
+}
+
+TEST(Wire, AFieldShorterThanTheCountIsRefusedNamingIt) {
+  wire::Transitions msg;
+  wire::encode(numbered(0, 4), &msg);
+  msg.mutable_next_obs()->resize(msg.next_obs().size() - 4);
+  TransitionBatch out;
+  EXPECT_EQ(wire::decode(msg, kObs, kAct, &out), "next_obs has 44 bytes, expected 48 (4 x 3 float32)");
+}
+
+}  // namespace
+}  // namespace es
