@@ -17,12 +17,13 @@ struct Shape {
 };
 
 // Covers Eigen's coefficient-wise (tiny) and GEMV (m or n = 1) dispatch, rank-1 depth, odd sizes around the
-// kernel's 48×4 register tile, sizes large enough to be split into several cache blocks, and the one- or
-// two-column products of acting, output layers narrower than a packet among them.
-const Shape kShapes[] = {{3, 4, 5},     {1, 37, 29},    {41, 1, 23},     {33, 35, 1},     {48, 4, 16},
-                         {49, 5, 17},   {256, 256, 11}, {6, 256, 256},   {256, 256, 256}, {301, 257, 700},
-                         {1500, 96, 300}, {256, 1, 256}, {17, 1, 376},    {300, 1, 11},    {3, 1, 256},
-                         {6, 2, 256},   {1, 1, 7},      {12, 1, 33},     {8, 2, 256},     {34, 1, 256}};
+// kernel's 48×4 register tile, sizes large enough to be split into several cache blocks, and the products of
+// acting for 1 to 4 envs, output layers narrower than a packet among them.
+const Shape kShapes[] = {{3, 4, 5},     {1, 37, 29},     {41, 1, 23},    {33, 35, 1},     {48, 4, 16},
+                         {49, 5, 17},   {256, 256, 11},  {6, 256, 256},  {256, 256, 256}, {301, 257, 700},
+                         {1500, 96, 300}, {256, 1, 256}, {17, 1, 376},   {300, 1, 11},    {3, 1, 256},
+                         {6, 2, 256},   {1, 1, 7},       {12, 1, 33},    {8, 2, 256},     {34, 1, 256},
+                         {256, 3, 256}, {300, 4, 376},   {6, 4, 256},    {17, 3, 11},     {1, 4, 9}};
 
 void check_op(Gemm::Op op) {
   Rng rng(static_cast<uint64_t>(op) + 10);
@@ -124,10 +125,11 @@ TEST(Gemm, PartsCoverTheProductAndGiveTheSameBits) {
   }
 }
 
-// A batch of one (an actor acting) runs the vector kernel, on narrower packets where the CPU's are 512 bits wide,
-// yet gets the bits the blocked kernel gives that column in a larger batch: so an action never depends on how many
-// observations were evaluated with it. Every activation's forward tail is covered: ELU's differs between widths.
-TEST(Gemm, OneOrTwoColumnsGetTheBitsOfTheSameColumnsInABatch) {
+// A batch of one or two (an actor acting) runs the vector kernel, on narrower packets where the CPU's are 512 bits
+// wide, and one of three or four the blocked kernel's narrow tiles; each gets the bits the blocked kernel gives
+// those columns in a larger batch: so an action never depends on how many observations were evaluated with it.
+// Every activation's forward tail is covered: ELU's differs between widths.
+TEST(Gemm, UpToFourColumnsGetTheBitsOfTheSameColumnsInABatch) {
   Rng rng(22);
   for (const Eigen::Index m : {16, 17, 40, 64, 256, 300}) {
     for (const Eigen::Index k : {1, 11, 256}) {
@@ -136,7 +138,7 @@ TEST(Gemm, OneOrTwoColumnsGetTheBitsOfTheSameColumnsInABatch) {
       const Matrix post = random_matrix(rng, m, 9, -0.9, 0.9);
       const Gemm batch(Gemm::Op::kNN, m, 9, k);
       ASSERT_TRUE(batch.splits());
-      for (const Eigen::Index n : {1, 2}) {
+      for (const Eigen::Index n : {1, 2, 3, 4}) {
         const Gemm few(Gemm::Op::kNN, m, n, k);
         Vector workspace(std::max(batch.workspace_size(), few.workspace_size()));
         const Epilogue epilogues[] = {Epilogue::bias_activation(Activation::kTanh, bias.data()),
