@@ -10,11 +10,12 @@
 // thread (15 µs measured on a KVM guest), and an actor running free gains from paying it less often. A message
 // carries one policy version, so a new version starts a new message; drain() sends what is packed.
 //
-// Sequence numbers run 1, 2, 3… for the life of the process, across replay restarts, so the replay counts the
-// batches it never received. When the replay restarts, the unacknowledged batches are written off as lost and
-// the actor carries on; while it is away, add() blocks and the connection keeps saying Hello. Each batch carries
-// the actor's step count and the episodes that ended inside it, summed from its own rewards and flags (ActorLoop
-// reports an episode's end only after the batch holding its last step may have gone). Not thread-safe.
+// Sequence numbers run 1, 2, 3… per message for the life of the process, across replay restarts, so the replay
+// counts the messages it never received. When the replay restarts, the unacknowledged messages are written off as
+// lost and the actor carries on; while it is away, add() blocks and the connection keeps saying Hello. Each
+// message carries the actor's step count and the episodes that ended inside it, summed from its own rewards and
+// flags (ActorLoop reports an episode's end only after the batch holding its last step may have gone). Not
+// thread-safe.
 
 #include <atomic>
 #include <cstdint>
