@@ -90,8 +90,8 @@ void ReplaySink::add_episodes(const TransitionBatch& b, wire::Transitions* msg) 
 
 void ReplaySink::add(const TransitionBatch& batch) {
   wire::Transitions& msg = *message_.mutable_transitions();
-  if (packed_ > 0 && msg.policy_version() != policy_version_) send_packed();
-  if (packed_ == 0) {
+  if (packed_batches_ > 0 && msg.policy_version() != policy_version_) send_packed();
+  if (packed_batches_ == 0) {
     wire::encode(batch, &msg);
     msg.clear_episodes();
     msg.set_policy_version(policy_version_);
@@ -99,11 +99,10 @@ void ReplaySink::add(const TransitionBatch& batch) {
     wire::append(batch, &msg);
   }
   add_episodes(batch, &msg);
-  packed_ += batch.size();
   ++packed_batches_;
   env_steps_ += batch.size();
   const bool full =
-      packed_ + batch.size() > options_.max_transitions_per_message || packed_batches_ >= options_.window;
+      msg.count() + batch.size() > options_.max_transitions_per_message || packed_batches_ >= options_.window;
   if (window_ < options_.window || full) send_packed();
 }
 
@@ -121,7 +120,7 @@ void ReplaySink::send_packed() {
       if (stop_.load(std::memory_order_relaxed)) {
         if (waited) counters_.ack_wait_s += seconds_since(start);
         ++counters_.dropped;
-        packed_ = packed_batches_ = 0;
+        packed_batches_ = 0;
         return;
       }
       waited = true;
@@ -132,14 +131,14 @@ void ReplaySink::send_packed() {
     msg.set_ack_wait_s(counters_.ack_wait_s);
     if (connection_.send(message_)) break;
   }
-  in_flight_.push_back({next_sequence_++, packed_, packed_batches_});
+  in_flight_.push_back({next_sequence_++, msg.count(), packed_batches_});
   in_flight_batches_ += packed_batches_;
   ++counters_.sent;
-  packed_ = packed_batches_ = 0;
+  packed_batches_ = 0;
 }
 
 void ReplaySink::drain(double timeout_s) {
-  if (packed_ > 0) send_packed();
+  if (packed_batches_ > 0) send_packed();
   const auto start = Clock::now();
   while (!in_flight_.empty() && seconds_since(start) < timeout_s) pump(0.05);
 }

@@ -68,7 +68,7 @@ class ReplaySink final : public TransitionSink {
   // Batches sent and not yet acknowledged.
   int in_flight() const { return in_flight_batches_; }
   // Transitions packed into the next message, not yet sent.
-  int64_t packed() const { return packed_; }
+  int64_t packed() const { return packed_batches_ > 0 ? message_.transitions().count() : 0; }
   // The window in force: options.window, or less after acks that the limiter held.
   int window() const { return window_; }
 
@@ -95,8 +95,7 @@ class ReplaySink final : public TransitionSink {
   int window_;
   uint64_t next_sequence_ = 1;
   uint64_t policy_version_ = 0;
-  int64_t packed_ = 0;  // transitions in message_ waiting to be sent, in packed_batches_ batches
-  int packed_batches_ = 0;
+  int packed_batches_ = 0;  // batches in message_ waiting to be sent
   int64_t env_steps_ = 0;
   struct OpenEpisode {
     double episode_return = 0;
