@@ -13,8 +13,8 @@
 //                           other contacts than uniform random ones).
 // Rounds interleave the modes; one JSON line per env, mode and round. The actor's lines also carry its ratios within
 // the round: over_raw (over this round's raw) and over_same (over the replay of that very window, timed right
-// after it), so a drift of the machine's speed between rounds cancels in them. With --envs N the actor steps N envs in turn,
-// acting for all of them in one batched forward pass (es-actor's --envs); its rates count env steps.
+// after it), so a drift of the machine's speed between rounds cancels in them. With --envs N the actor steps N envs
+// in turn, acting for all of them in one batched forward pass (es-actor's --envs); its rates count env steps.
 // With --replay (one env), actor_sent steps the same ActorLoop into es-actor's ReplaySink, with es-actor's defaults
 // for packing batches into messages, sending them over ZeroMQ to the es-replay there and reading its acks:
 // es-actor's loop less its weight polling. Its steps are replayed too.
@@ -223,7 +223,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   es::ReplaySinkOptions sending;
   app.add_option("--max-transitions-per-message", sending.max_transitions_per_message,
-                 "Batches packed per message while the replay takes them as they come (es-actor's default)")
+                 "Transitions per message at most, packing batches while the window is whole (es-actor's default)")
       ->capture_default_str();
   app.add_option("--envs", num_envs, "Envs the actor steps in turn, one batched forward pass per round (es-actor's "
                  "--envs)")->capture_default_str()->check(CLI::Range(1, 256));

@@ -184,7 +184,9 @@ TEST(ReplaySink, CarriesOnAcrossAReplayRestartCountingTheBatchesInFlightAsLost) 
   auto replay = std::make_unique<ServerThread>();
   const int port = replay->actor_port();
   ReplaySink sink(context, replay->actors(), identity(wire::ROLE_ACTOR, "actor-0"),
-                  {.window = 2, .max_transitions_per_message = 8, .connection = {.silence_s = 0.3, .hello_every_s = 0.1}},
+                  {.window = 2,
+                   .max_transitions_per_message = 8,
+                   .connection = {.silence_s = 0.3, .hello_every_s = 0.1}},
                   quiet_log(), stop);
   sink.connect();
   for (int i = 0; i < 5; ++i) sink.add(batch_of(8));  // 3 stored, 2 held in flight
