@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Learning benchmark (not a test): distributed ES-TD3 (K=2, alpha=0.2) on Hopper-v2 for 300k fleet env steps,
 # es-replay + es-learner + 2 es-actors on this machine through es-launch. Prints the best evaluation return
-# (eval.csv) and the fleet's figures (fleet.csv): transitions/s in, updates/s, weight lag and where time waits.
+# (eval.csv) and the fleet's figures (fleet.csv): transitions/s in, updates/s, weight lag, policy age and where
+# time waits.
 # Usage: bench/distributed_hopper.sh [out-dir] [training flags, which replace the defaults above...]
 # Environment: STEPS (300000), ACTORS (2), SEED (0), BUILD (the repository's build/).
 set -euo pipefail
@@ -48,8 +49,10 @@ last = training[-1][0]
 print(f"while training ({span / 60:.1f} min): {rate('transitions_in_per_s'):.0f} transitions/s in, "
       f"{rate('samples_out_per_s'):.0f} samples/s out, {rate('updates_per_s'):.0f} updates/s")
 if lags:
-    print(f"weight lag (updates): mean {statistics.mean(r['weight_lag_mean'] for r in lags):.0f}, "
-          f"max {max(r['weight_lag_max'] for r in lags):.0f}")
+    print(f"weight lag (updates): mean {statistics.mean(r['weight_lag_mean'] for r in lags):.1f}, "
+          f"max {max(r['weight_lag_max'] for r in lags):.0f}; policy age (updates): "
+          f"mean {statistics.mean(r['policy_age_mean'] for r in lags):.0f}, "
+          f"max {max(r['policy_age_max'] for r in lags):.0f}")
 print(f"waiting: the learner for samples {share('learner_wait_s'):.0f}% of the time, an actor on acks "
       f"{share('actor_ack_wait_s'):.0f}%, the replay's limiter holding inserts {share('insert_wait_s'):.0f}% "
       f"and samples {share('sample_wait_s'):.0f}%; {last['lost_batches']:.0f} batches lost, "

@@ -19,7 +19,7 @@ Sections (each figure is a median of several repeats, or of several windows of o
             other physics; its ratios are medians of each round's own ratio
   replay    es-replay over loopback: ingest with 1/2/4 connections, learner sampling, p50/p99 latency of a
             256-batch, bytes per stored transition
-  e2e       deploy/es-launch with 1 and 2 actors: env steps/s, updates/s, weight lag (from fleet.csv)
+  e2e       deploy/es-launch with 1 and 2 actors: env steps/s, updates/s, weight lag, policy age (fleet.csv)
   train     single-process es-train on Hopper: wall time per 10k steps after the start phase (train.csv)
   offline   es-train --dataset: ES-TD3+BC gradient steps on a Hopper dataset (es-collect), projected to 1M, against
             the ~160 min per 1M TD3+BC gradient steps on a GPU of the ES paper's Table 3; and the run time of the
@@ -355,6 +355,10 @@ def read_csv(path):
         return list(csv.DictReader(f))
 
 
+def acting_values(rows, column):
+    return [float(r[column]) for r in rows if r[column].lower() != "nan"]
+
+
 def e2e(p, tmp):
     out = []
     for actors in (1, 2):
@@ -377,9 +381,11 @@ def e2e(p, tmp):
         out.append({"actors": actors, "windows": len(rows),
                     "env_steps_per_s": median([float(r["transitions_in_per_s"]) for r in rows]),
                     "updates_per_s": median([float(r["updates_per_s"]) for r in rows]),
-                    # NaN while no actor acts with learned weights yet.
-                    "weight_lag_mean": median([float(r["weight_lag_mean"]) for r in rows
-                                               if r["weight_lag_mean"].lower() != "nan"]),
+                    # Both NaN while no actor acts with learned weights. Each row samples the lag once, and it
+                    # is 0 but for the moments after a publish, so its mean over rows is the figure; the age
+                    # (publish interval included) is spread evenly, and its median is.
+                    "weight_lag_mean": statistics.mean(acting_values(rows, "weight_lag_mean")),
+                    "policy_age_median": median(acting_values(rows, "policy_age_mean")),
                     "learner_wait_s": median([float(r["learner_wait_s"]) for r in rows])})
     return out
 
@@ -528,11 +534,15 @@ def report(info, profile, res):
         lines.append(f"  {'bytes per stored transition':<40}{R['bytes_per_transition_layout']:>8} (layout), "
                      f"{R['bytes_per_transition_rss']:.1f} (RSS slope)")
     if "e2e" in res:
-        lines += ["", "End to end: deploy/es-launch, Hopper-v2 TD3 (medians over fleet.csv windows)",
-                  f"  {'actors':<8}{'env steps/s':>12}{'updates/s':>11}{'weight lag':>12}{'learner wait':>14}"]
+        lines += ["", "End to end: deploy/es-launch, Hopper-v2 TD3 (medians over fleet.csv windows; weight lag, "
+                  "published minus acting version in updates, their mean; policy age, updates since the acting "
+                  "weights)",
+                  f"  {'actors':<8}{'env steps/s':>12}{'updates/s':>11}{'weight lag':>12}{'policy age':>12}"
+                  f"{'learner wait':>14}"]
         for e in res["e2e"]:
             lines.append(f"  {e['actors']:<8}{e['env_steps_per_s']:>12.1f}{e['updates_per_s']:>11.1f}"
-                         f"{e['weight_lag_mean']:>12.0f}{e['learner_wait_s']:>13.2f}s  ({e['windows']} windows)")
+                         f"{e['weight_lag_mean']:>12.1f}{e['policy_age_median']:>12.0f}"
+                         f"{e['learner_wait_s']:>13.2f}s  ({e['windows']} windows)")
     if "train" in res:
         T = res["train"]
         lines += ["", "Single-process es-train, Hopper-v2 TD3 after the start phase",

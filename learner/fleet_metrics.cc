@@ -14,9 +14,9 @@ double increase(double now, double before) { return now >= before ? now - before
 FleetMetrics::FleetMetrics(const std::string& path, std::optional<int64_t> resumed_at)
     : csv_(path,
            {"wall_s", "env_steps", "updates", "actors_connected", "replay_size", "transitions_in_per_s",
-            "samples_out_per_s", "updates_per_s", "weight_lag_mean", "weight_lag_max", "learner_wait_s",
-            "actor_ack_wait_s", "insert_wait_s", "sample_wait_s", "limiter_wait_s", "lost_batches",
-            "refused_messages", "episodes", "episode_return_mean"},
+            "samples_out_per_s", "updates_per_s", "weight_lag_mean", "weight_lag_max", "policy_age_mean",
+            "policy_age_max", "learner_wait_s", "actor_ack_wait_s", "insert_wait_s", "sample_wait_s",
+            "limiter_wait_s", "lost_batches", "refused_messages", "episodes", "episode_return_mean"},
            resume_at_env_step(resumed_at)) {}
 
 void FleetMetrics::add_episodes(const std::vector<wire::EpisodeStat>& episodes) {
@@ -32,7 +32,11 @@ void FleetMetrics::row(const LearnerProgress& learner, const wire::ReplayStats* 
   const auto per_s = [&](double delta) { return dt > 0 ? delta / dt : 0.0; };
 
   int connected = 0, acting = 0;
-  double lag_sum = 0, lag_max = 0, ack_wait_sum = 0;
+  double lag_sum = 0, lag_max = 0, age_sum = 0, age_max = 0, ack_wait_sum = 0;
+  // A version past the count it is compared with (a learner restarted behind its actors' weights) counts as 0.
+  const auto behind = [](uint64_t version, uint64_t used) {
+    return version > used ? static_cast<double>(version - used) : 0.0;
+  };
   for (const wire::ActorStats& a : r.actors()) {
     if (a.last_seen_s() > kConnectedWithin_s) continue;
     ++connected;
@@ -41,11 +45,13 @@ void FleetMetrics::row(const LearnerProgress& learner, const wire::ReplayStats* 
     last_ack_wait_s_[a.peer_id()] = a.ack_wait_s();
     if (a.policy_version() == 0) continue;  // still acting randomly
     ++acting;
-    const double lag = learner.published_version > a.policy_version()
-                           ? static_cast<double>(learner.published_version - a.policy_version())
-                           : 0.0;
+    const double lag = behind(learner.published_version, a.policy_version());
+    // Version v holds the weights after v - 1 updates (0 is random actions), so age counts updates since.
+    const double age = behind(static_cast<uint64_t>(learner.updates) + 1, a.policy_version());
     lag_sum += lag;
     lag_max = std::max(lag_max, lag);
+    age_sum += age;
+    age_max = std::max(age_max, age);
   }
   if (first_) {  // the baseline the first interval is measured from
     first_ = false;
@@ -61,7 +67,8 @@ void FleetMetrics::row(const LearnerProgress& learner, const wire::ReplayStats* 
             per_s(increase(static_cast<double>(r.inserted()), static_cast<double>(last_replay_.inserted()))),
             per_s(increase(static_cast<double>(r.sampled()), static_cast<double>(last_replay_.sampled()))),
             per_s(static_cast<double>(learner.updates - last_.updates)), acting ? lag_sum / acting : nan,
-            acting ? lag_max : nan, increase(learner.learner_wait_s, last_.learner_wait_s),
+            acting ? lag_max : nan, acting ? age_sum / acting : nan, acting ? age_max : nan,
+            increase(learner.learner_wait_s, last_.learner_wait_s),
             connected ? ack_wait_sum / connected : 0.0, insert_wait, sample_wait, insert_wait + sample_wait,
             static_cast<double>(r.lost_batches()), static_cast<double>(r.refused_messages()),
             static_cast<double>(episodes_), episodes_ ? return_sum_ / static_cast<double>(episodes_) : nan});

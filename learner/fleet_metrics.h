@@ -6,9 +6,12 @@
 //   replay_size                             transitions the replay holds
 //   transitions_in_per_s, samples_out_per_s transitions stored / sampled per second, over the interval
 //   updates_per_s                           learner updates per second
-//   weight_lag_mean, weight_lag_max         published version minus the version each acting actor used
-//                                           (versions are update counts, so the lag is in updates; NaN while
-//                                           no actor acts with learned weights)
+//   weight_lag_mean, weight_lag_max         published version minus the version each acting actor used: how
+//                                           far delivery lags (versions are update counts, so the lag is in
+//                                           updates; NaN while no actor acts with learned weights)
+//   policy_age_mean, policy_age_max         updates the learner made since the weights each acting actor uses
+//                                           (version v holds them after v - 1 updates): how old the acting
+//                                           policy is, publish interval included (NaN likewise)
 //   learner_wait_s                          seconds the learner waited for samples
 //   actor_ack_wait_s                        seconds an actor was blocked on its window (mean over actors)
 //   insert_wait_s, sample_wait_s            seconds the replay's rate limiter held inserts / sample requests

@@ -73,6 +73,8 @@ TEST(FleetMetrics, RowsCoverTheIntervalSinceThePreviousOne) {
   EXPECT_EQ(num("updates_per_s"), 200);
   EXPECT_EQ(num("weight_lag_mean"), 70);  // (401 - 301 + 401 - 361) / 2
   EXPECT_EQ(num("weight_lag_max"), 100);
+  EXPECT_EQ(num("policy_age_mean"), 170);  // version v holds 500 - (v - 1) updates: (200 + 140) / 2
+  EXPECT_EQ(num("policy_age_max"), 200);
   EXPECT_EQ(num("learner_wait_s"), 1);
   EXPECT_EQ(num("actor_ack_wait_s"), 0.5);  // (0.5 + 0.5) / 2
   EXPECT_EQ(num("insert_wait_s"), 0.5);
