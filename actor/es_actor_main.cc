@@ -1,7 +1,8 @@
 // es-actor: one actor of a distributed run. It steps its own env (or --envs of them in turn) with the newest weights
-// es-learner published and sends its transitions to es-replay, until SIGTERM (or --max-steps). It takes the same
-// training flags as every process of the run (es-launch passes them all alike) and uses those that concern acting: env,
-// model, seed and exploration noise. Its policy's shape comes with the weights, so it needs no --hidden.
+// es-learner published and sends its transitions to es-replay, until SIGTERM (or --max-steps), then hands over
+// the last of them for up to --drain-timeout. It takes the same training flags as every process of the run
+// (es-launch passes them all alike) and uses those that concern acting: env, model, seed and exploration noise.
+// Its policy's shape comes with the weights, so it needs no --hidden.
 //
 // Random actions: the actor acts uniformly at random until the learner publishes weights it has trained, which
 // it begins once the fleet has taken --start-steps env steps, so the fleet's random warm-up is --start-steps in
@@ -38,6 +39,8 @@ struct ActorFlags {
   // per round instead of once per env step.
   int envs = 1;
   int64_t max_steps = 0;
+  // Short, since an actor stopped after its learner would wait it out: the limiter holds its last batches then.
+  double drain_timeout_s = 2;
   double replay_timeout_s = 5;
   // 0: wait for es-replay and es-learner for as long as it takes (an actor may start before them).
   double connect_timeout_s = 0;
@@ -65,6 +68,10 @@ void add_actor_flags(CLI::App& app, ActorFlags& f) {
                  "(--transitions-per-message must be a multiple)")
       ->capture_default_str()->check(CLI::Range(1, 256));
   app.add_option("--max-steps", f.max_steps, "Stop after this many env steps (0: run until SIGTERM)")
+      ->capture_default_str()->check(es::non_negative());
+  app.add_option("--drain-timeout", f.drain_timeout_s,
+                 "Seconds to go on sending the last transitions, and waiting for their acks, on SIGTERM or after "
+                 "--max-steps")
       ->capture_default_str()->check(es::non_negative());
   app.add_option("--replay-timeout", f.replay_timeout_s, "Seconds without an ack before the replay is presumed gone")
       ->capture_default_str()->check(es::positive());
@@ -109,6 +116,7 @@ int main(int argc, char** argv) {
         {.window = flags.window,
          .max_transitions_per_message = flags.max_transitions_per_message,
          .envs = flags.envs,
+         .stop_grace_s = flags.drain_timeout_s,
          .connection = {.silence_s = flags.replay_timeout_s}},
         log, stop);
     es::WeightSubscriber weights(context, flags.learner, me, log);
@@ -130,10 +138,10 @@ int main(int argc, char** argv) {
     double last_return = 0;
     const auto status = [&] {
       const es::ReplaySinkCounters& c = sink.counters();
-      log->info("{} env steps, {} episodes (last return {:.1f}), policy version {}, {} batches acked, {} lost, "
-                "{} refused, ack wait {:.1f} s, {} weights refused",
-                actor.steps(), episodes, last_return, actor.policy_version(), c.acked, c.lost, c.refused,
-                c.ack_wait_s, weights.refused());
+      log->info("{} env steps, {} episodes (last return {:.1f}), policy version {}, {} batches acked ({} "
+                "transitions), {} lost, {} refused, {} dropped, ack wait {:.1f} s, {} weights refused",
+                actor.steps(), episodes, last_return, actor.policy_version(), c.acked, c.transitions_acked, c.lost,
+                c.refused, c.dropped, c.ack_wait_s, weights.refused());
     };
     const auto status_every = std::chrono::duration<double>(flags.status_every_s);
     auto next_status = std::chrono::steady_clock::now() + status_every;
@@ -153,10 +161,10 @@ int main(int argc, char** argv) {
         next_status += std::chrono::duration_cast<std::chrono::steady_clock::duration>(status_every);
       }
     }
-    if (!stop.load()) {  // --max-steps: hand over the rest and wait for its acks; on SIGTERM leave at once
-      actor.flush(sink);
-      sink.drain(/*timeout_s=*/5.0);
-    }
+    // Hand over the rest and wait for its acks, for --drain-timeout at most: after --max-steps, and on SIGTERM
+    // too (the sink goes on waiting for that long after a stop).
+    actor.flush(sink);
+    sink.drain(flags.drain_timeout_s);
     status();
     return 0;
   } catch (const std::exception& e) {

@@ -117,7 +117,7 @@ void ReplaySink::send_packed() {
     bool waited = false;
     // A message of more batches than the window (which narrowed while they were packed) waits for an empty one.
     while (!connection_.in_session() || (in_flight_batches_ > 0 && in_flight_batches_ + packed_batches_ > window_)) {
-      if (stop_.load(std::memory_order_relaxed)) {
+      if (stopping()) {
         if (waited) counters_.ack_wait_s += seconds_since(start);
         ++counters_.dropped;
         packed_batches_ = 0;
@@ -138,9 +138,15 @@ void ReplaySink::send_packed() {
 }
 
 void ReplaySink::drain(double timeout_s) {
-  if (packed_batches_ > 0) send_packed();
   const auto start = Clock::now();
-  while (!in_flight_.empty() && seconds_since(start) < timeout_s) pump(0.05);
+  if (packed_batches_ > 0) send_packed();
+  while (!in_flight_.empty() && seconds_since(start) < timeout_s && !stopping()) pump(0.05);
+}
+
+bool ReplaySink::stopping() {
+  if (!stop_.load(std::memory_order_relaxed)) return false;
+  if (!stopped_at_) stopped_at_ = Clock::now();
+  return seconds_since(*stopped_at_) >= options_.stop_grace_s;
 }
 
 }  // namespace es

@@ -18,9 +18,11 @@
 // thread-safe.
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <deque>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "actor/replay_connection.h"
@@ -34,6 +36,9 @@ struct ReplaySinkOptions {
   // --max-transitions-per-message).
   int max_transitions_per_message = 64;
   int envs = 1;     // the actor's envs, whose transitions come round-robin (ActorLoop): episodes are summed per env
+  // Once stop turns true, add() and drain() keep waiting this long for room and acks, so that an actor stopped
+  // by a signal still hands over its last batches (es-actor's --drain-timeout).
+  double stop_grace_s = 0;
   ReplayConnectionOptions connection;
 };
 
@@ -49,7 +54,7 @@ struct ReplaySinkCounters {
 
 class ReplaySink final : public TransitionSink {
  public:
-  // stop: when it turns true, add() and drain() give up waiting and return.
+  // stop: stop_grace_s after it turns true, add() and drain() give up waiting and return.
   ReplaySink(zmq::context_t& context, std::string endpoint, const wire::Identity& me, ReplaySinkOptions options,
              std::shared_ptr<spdlog::logger> log, const std::atomic<bool>& stop);
 
@@ -59,7 +64,8 @@ class ReplaySink final : public TransitionSink {
   // Packs the batch, or sends it (with what is packed), first waiting for room in the window. Throws like
   // connect().
   void add(const TransitionBatch& batch) override;
-  // Sends what is packed, then waits up to timeout_s for the acknowledgements still owed (at shutdown).
+  // Sends what is packed, then waits up to timeout_s for the acknowledgements still owed (at shutdown, stop or
+  // not: within the grace).
   void drain(double timeout_s);
 
   // The version of the weights acting from now on (0: random actions), reported with each batch.
@@ -79,11 +85,14 @@ class ReplaySink final : public TransitionSink {
   void add_episodes(const TransitionBatch& batch, wire::Transitions* msg);
   // Sends the packed message, first waiting for room in the window.
   void send_packed();
+  // True once stop has been true for stop_grace_s.
+  bool stopping();
 
   ReplayConnection connection_;
   ReplaySinkOptions options_;
   std::shared_ptr<spdlog::logger> log_;
   const std::atomic<bool>& stop_;
+  std::optional<std::chrono::steady_clock::time_point> stopped_at_;  // when stop was first seen true
 
   struct InFlight {
     uint64_t sequence;

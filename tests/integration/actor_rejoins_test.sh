@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # (b) kill -9 one of two actors mid-run: the learner keeps training on the other's data; the killed actor,
-# restarted under the same id, rejoins and acts with the current weights at once.
+# restarted under the same id, rejoins and acts with the current weights at once; stopped by SIGTERM, it hands
+# over its last transitions.
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 base=$(free_base_port 3) || fail "no free ports for this scenario"
@@ -43,6 +44,17 @@ ok "actor-1 rejoined: it acted with version $first (the learner was at $restart_
 current=$(updates)
 wait_until 30 "the restarted actor-1 keeps up with the learner" version_exceeds "$log" "$current"
 ok "actor-1 follows the learner: version $(actor_version "$log") after $current updates"
+
+# SIGTERM: the actor hands over its last transitions (the loop's unsent batch and what is packed) before it
+# exits, so its final status line counts every env step it took as stored.
+kill -TERM "${pid_of[actor-1-again]}"
+finish actor-1-again 10
+[ "$exit_status" = 0 ] || fail "actor-1 did not stop cleanly on SIGTERM (status $exit_status)"
+last=$(grep 'env steps' "$log" | tail -n 1)
+took=$(grep -o '[0-9]* env steps' <<<"$last" | grep -o '^[0-9]*')
+stored=$(grep -o '([0-9]* transitions)' <<<"$last" | grep -o '[0-9]*')
+[ -n "$took" ] && [ "$took" = "$stored" ] || fail "actor-1 stopped with $stored of its $took env steps stored: '$last'"
+ok "actor-1 stopped on SIGTERM with all its $took env steps stored"
 
 kill -TERM "${pid_of[learner]}"
 finish learner 60

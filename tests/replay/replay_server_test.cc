@@ -409,6 +409,36 @@ TEST(ReplayServer, AnActorPacksBatchesIntoMessagesOnlyWhileItsWindowIsWhole) {
   EXPECT_EQ(actor.server().stats().refusals.total, 0u);
 }
 
+TEST(ReplayServer, AStoppedActorGoesOnSendingItsLastBatchesForItsGraceAndGivesUpAtOnceWithout) {
+  zmq::context_t context(1);
+  RunningServer server(config());
+  std::atomic<bool> stop{false};
+  const auto sink = [&](const std::string& id, double grace) {
+    return std::make_unique<ReplaySink>(
+        context, server->actor_endpoint(),
+        wire::Identity{.role = wire::ROLE_ACTOR, .peer_id = id, .env_id = "Test-v0", .obs_dim = kObs,
+                       .act_dim = kAct, .algo = "td3"},
+        ReplaySinkOptions{.window = 2, .max_transitions_per_message = 8, .stop_grace_s = grace}, quiet_logger(),
+        stop);
+  };
+  const auto impatient = sink("actor-0", 0), patient = sink("actor-1", 3.0);
+  impatient->connect();
+  patient->connect();
+  stop = true;
+  // One batch per message: the first two fill the window, and the third waits for an ack of them.
+  for (ReplaySink* s : {impatient.get(), patient.get()}) {
+    for (int i = 0; i < 3; ++i) s->add(numbered(8 * i, 8));
+    s->drain(3.0);
+  }
+  EXPECT_EQ(impatient->counters().sent, 2);
+  EXPECT_EQ(impatient->counters().dropped, 1) << "without a grace, a stopped sink waits for no room";
+  EXPECT_EQ(patient->counters().sent, 3);
+  EXPECT_EQ(patient->counters().dropped, 0);
+  EXPECT_EQ(patient->counters().acked, 3) << "within its grace, a stopped sink waits for room and for acks";
+  EXPECT_EQ(patient->counters().transitions_acked, 24);
+  EXPECT_TRUE(eventually(*server, [](const ReplayServerStats& st) { return st.inserted == 40; }));
+}
+
 TEST(ReplayServer, RefusesBadInputCountsItAndKeepsServingAWellFormedActor) {
   zmq::context_t context(1);
   RunningServer server(config());
