@@ -149,6 +149,9 @@ int main(int argc, char** argv) {
       // New weights are taken between batches only: every batch then acts with the one version it reports, and
       // the SUB socket is checked once per batch rather than once per env step (each check is a few syscalls).
       if (actor.between_batches()) {
+        // Under backpressure, wait before acting rather than after: the batch then acts with the newest weights.
+        sink.wait_for_room();
+        if (stop.load()) break;
         weights.poll();
         if (weights.learner_updates() > 0 && actor.sync(weights)) sink.set_policy_version(actor.policy_version());
       }

@@ -113,20 +113,11 @@ void ReplaySink::send_packed() {
   // message, and the window holds them meanwhile. Until it is sent: a replay that goes away at the moment of
   // sending is waited for like a full window.
   for (;;) {
-    const auto start = Clock::now();
-    bool waited = false;
-    // A message of more batches than the window (which narrowed while they were packed) waits for an empty one.
-    while (!connection_.in_session() || (in_flight_batches_ > 0 && in_flight_batches_ + packed_batches_ > window_)) {
-      if (stopping()) {
-        if (waited) counters_.ack_wait_s += seconds_since(start);
-        ++counters_.dropped;
-        packed_batches_ = 0;
-        return;
-      }
-      waited = true;
-      pump(0.05);
+    if (!await_room(packed_batches_, /*within_grace=*/true)) {
+      ++counters_.dropped;
+      packed_batches_ = 0;
+      return;
     }
-    if (waited) counters_.ack_wait_s += seconds_since(start);
     msg.set_sequence(next_sequence_);
     msg.set_ack_wait_s(counters_.ack_wait_s);
     if (connection_.send(message_)) break;
@@ -136,6 +127,27 @@ void ReplaySink::send_packed() {
   ++counters_.sent;
   packed_batches_ = 0;
 }
+
+bool ReplaySink::await_room(int batches, bool within_grace) {
+  // A message of more batches than the window (which narrowed while they were packed) waits for an empty one.
+  const auto no_room = [&] {
+    return !connection_.in_session() || (in_flight_batches_ > 0 && in_flight_batches_ + batches > window_);
+  };
+  if (!no_room()) return true;
+  const auto start = Clock::now();
+  bool room = true;
+  while (no_room()) {
+    if (within_grace ? stopping() : stop_.load(std::memory_order_relaxed)) {
+      room = false;
+      break;
+    }
+    pump(0.05);
+  }
+  counters_.ack_wait_s += seconds_since(start);
+  return room;
+}
+
+void ReplaySink::wait_for_room() { await_room(packed_batches_ + 1, /*within_grace=*/false); }
 
 void ReplaySink::drain(double timeout_s) {
   const auto start = Clock::now();

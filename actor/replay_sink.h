@@ -64,6 +64,9 @@ class ReplaySink final : public TransitionSink {
   // Packs the batch, or sends it (with what is packed), first waiting for room in the window. Throws like
   // connect().
   void add(const TransitionBatch& batch) override;
+  // Blocks while one more batch could not go at once (a full window, or no replay), until stop: a loop that
+  // calls it before acting acts with the newest weights, not with those of a batch that would wait to be sent.
+  void wait_for_room();
   // Sends what is packed, then waits up to timeout_s for the acknowledgements still owed (at shutdown, stop or
   // not: within the grace).
   void drain(double timeout_s);
@@ -85,6 +88,9 @@ class ReplaySink final : public TransitionSink {
   void add_episodes(const TransitionBatch& batch, wire::Transitions* msg);
   // Sends the packed message, first waiting for room in the window.
   void send_packed();
+  // Waits while a message of `batches` more could not go, until stop (or, within_grace, stop_grace_s after it);
+  // false when it gave up.
+  bool await_room(int batches, bool within_grace);
   // True once stop has been true for stop_grace_s.
   bool stopping();
 

@@ -17,7 +17,8 @@
 // in turn, acting for all of them in one batched forward pass (es-actor's --envs); its rates count env steps.
 // With --replay (one env), actor_sent steps the same ActorLoop into es-actor's ReplaySink, with es-actor's defaults
 // for packing batches into messages, sending them over ZeroMQ to the es-replay there and reading its acks:
-// es-actor's loop less its weight polling. Its steps are replayed too.
+// es-actor's loop less its weight polling (it waits for room in the window before each batch, as es-actor does).
+// Its steps are replayed too.
 // With --policy (one env), every mode runs twice in each round: acting with a freshly initialized policy, and with a
 // trained one (a run's policy.bin). The two make different physics: an untrained TD3 policy's nearly constant
 // actions hold a HalfCheetah on the ground in two contacts and fell a Hopper within 30 steps, where a trained one
@@ -305,7 +306,10 @@ int main(int argc, char** argv) {
         replay_sink->set_policy_version(1);
       }
       if (replay_sink) {
-        auto send = [&] { s.actor->step(*replay_sink); };
+        auto send = [&] {
+          if (s.actor->between_batches()) replay_sink->wait_for_room();
+          s.actor->step(*replay_sink);
+        };
         es::bench::calibrate(send, seconds);  // past the connection's first-message costs
       }
       // With no episode ended in the warm-up, the time limit: the likeliest end of episodes that long.
@@ -332,9 +336,13 @@ int main(int argc, char** argv) {
         };
         // One actor step is a round: one env step in each env.
         const double actor_steps = static_cast<double>(s.actor_n * num_envs);
-        auto timed_window = [&](es::TransitionSink& to) {
+        // es-actor's loop, less its weight polling: with a ReplaySink, it waits for room before each batch.
+        auto timed_window = [&](es::TransitionSink& to, es::ReplaySink* sending) {
           for (RecordingEnv* r : s.recorders) r->begin_window(s.actor_n);
-          auto act = [&] { s.actor->step(to); };  // es-actor's loop, less its weight polling
+          auto act = [&] {
+            if (sending && s.actor->between_batches()) sending->wait_for_room();
+            s.actor->step(to);
+          };
           const double seconds = es::bench::time_loop(act, s.actor_n);
           for (RecordingEnv* r : s.recorders) r->end_window();
           return seconds;
@@ -351,17 +359,17 @@ int main(int argc, char** argv) {
         const double raw_rate = static_cast<double>(s.raw_n) / es::bench::time_loop(raw, s.raw_n);
         line("raw", raw_rate).print();
         double replayed_s = 0;
-        const auto window = [&](const char* mode, es::TransitionSink& to) {
-          const double acting_s = timed_window(to);
+        const auto window = [&](const char* mode, es::TransitionSink& to, es::ReplaySink* sending) {
+          const double acting_s = timed_window(to, sending);
           const double same_s = replayed_window();
           replayed_s += same_s;
           return line(mode, actor_steps / acting_s)
               .add("over_raw", actor_steps / acting_s / raw_rate)
               .add("over_same", same_s / acting_s);
         };
-        const es::bench::JsonLine noop = window("actor_noop", sink);
+        const es::bench::JsonLine noop = window("actor_noop", sink, nullptr);
         std::optional<es::bench::JsonLine> sent;
-        if (replay_sink) sent = window("actor_sent", *replay_sink);
+        if (replay_sink) sent = window("actor_sent", *replay_sink, replay_sink.get());
         line("raw_actor_trajectories", actor_steps * (replay_sink ? 2 : 1) / replayed_s).print();
         noop.print();
         if (sent) sent->print();

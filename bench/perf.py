@@ -381,11 +381,10 @@ def e2e(p, tmp):
         out.append({"actors": actors, "windows": len(rows),
                     "env_steps_per_s": median([float(r["transitions_in_per_s"]) for r in rows]),
                     "updates_per_s": median([float(r["updates_per_s"]) for r in rows]),
-                    # Both NaN while no actor acts with learned weights. Each row samples the lag once, and it
-                    # is 0 but for the moments after a publish, so its mean over rows is the figure; the age
-                    # (publish interval included) is spread evenly, and its median is.
-                    "weight_lag_mean": statistics.mean(acting_values(rows, "weight_lag_mean")),
-                    "policy_age_median": median(acting_values(rows, "policy_age_mean")),
+                    # Each row's mean over its interval, sampled at every update; NaN while no actor acts with
+                    # learned weights.
+                    "weight_lag_mean": median(acting_values(rows, "weight_lag_mean")),
+                    "policy_age_mean": median(acting_values(rows, "policy_age_mean")),
                     "learner_wait_s": median([float(r["learner_wait_s"]) for r in rows])})
     return out
 
@@ -534,14 +533,14 @@ def report(info, profile, res):
         lines.append(f"  {'bytes per stored transition':<40}{R['bytes_per_transition_layout']:>8} (layout), "
                      f"{R['bytes_per_transition_rss']:.1f} (RSS slope)")
     if "e2e" in res:
-        lines += ["", "End to end: deploy/es-launch, Hopper-v2 TD3 (medians over fleet.csv windows; weight lag, "
-                  "published minus acting version in updates, their mean; policy age, updates since the acting "
-                  "weights)",
+        lines += ["", "End to end: deploy/es-launch, Hopper-v2 TD3 (medians over fleet.csv windows of each "
+                  "window's mean, in updates: weight lag, the published version minus the acting one; policy age, "
+                  "updates since the acting weights)",
                   f"  {'actors':<8}{'env steps/s':>12}{'updates/s':>11}{'weight lag':>12}{'policy age':>12}"
                   f"{'learner wait':>14}"]
         for e in res["e2e"]:
             lines.append(f"  {e['actors']:<8}{e['env_steps_per_s']:>12.1f}{e['updates_per_s']:>11.1f}"
-                         f"{e['weight_lag_mean']:>12.1f}{e['policy_age_median']:>12.0f}"
+                         f"{e['weight_lag_mean']:>12.1f}{e['policy_age_mean']:>12.1f}"
                          f"{e['learner_wait_s']:>13.2f}s  ({e['windows']} windows)")
     if "train" in res:
         T = res["train"]

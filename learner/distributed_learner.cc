@@ -134,6 +134,7 @@ void DistributedLearner::run(const std::atomic<bool>& stop) {
     if (got) {
       metrics_->timed_update(*agent_, batch_, env_steps_, config_.log_every);
       if (agent_->updates() % fleet_.publish_every == 0) publish();
+      fleet_metrics_->observe(publisher_->version(), agent_->updates(), source_->stats());
     }
     evaluate_if_due();
     if (config_.checkpoint_every > 0 && env_steps_ >= next_checkpoint_) {

@@ -12,6 +12,8 @@
 //   policy_age_mean, policy_age_max         updates the learner made since the weights each acting actor uses
 //                                           (version v holds them after v - 1 updates): how old the acting
 //                                           policy is, publish interval included (NaN likewise)
+//                                           Both are sampled at every observe() (es-learner: every update), so
+//                                           a row holds their mean over its interval and their maximum in it.
 //   learner_wait_s                          seconds the learner waited for samples
 //   actor_ack_wait_s                        seconds an actor was blocked on its window (mean over actors)
 //   insert_wait_s, sample_wait_s            seconds the replay's rate limiter held inserts / sample requests
@@ -48,8 +50,10 @@ class FleetMetrics {
   int64_t dropped_rows() const { return csv_.dropped_rows(); }
 
   void add_episodes(const std::vector<wire::EpisodeStat>& episodes);
-  // Writes the row for the interval since the previous call (the first call only sets the baseline); replay is
-  // null before the replay has reported.
+  // Samples the weight lag and policy age of the actors the replay reports, for the current row.
+  void observe(uint64_t published_version, int64_t updates, const wire::ReplayStats& replay);
+  // Writes the row for the interval since the previous call (the first call only sets the baseline), observing
+  // once more first; replay is null before the replay has reported.
   void row(const LearnerProgress& learner, const wire::ReplayStats* replay);
 
   static constexpr double kConnectedWithin_s = 10;
@@ -62,6 +66,11 @@ class FleetMetrics {
   std::map<std::string, double> last_ack_wait_s_;  // by actor peer id
   int64_t episodes_ = 0;
   double return_sum_ = 0;
+  // observe()'s samples since the last row: those with an actor acting with learned weights.
+  struct Staleness {
+    int64_t samples = 0;
+    double lag_sum = 0, lag_max = 0, age_sum = 0, age_max = 0;
+  } staleness_;
 };
 
 }  // namespace es

@@ -61,6 +61,15 @@ TEST(FleetMetrics, RowsCoverTheIntervalSinceThePreviousOne) {
     wire::EpisodeStat e;
     e.set_episode_return(10);
     fleet.add_episodes({e, e});
+    // Samples within the interval: one with both actors on the newest weights (lag 0, age 20 updates), one with
+    // the only actor heard from acting randomly (no sample), and the row's own.
+    wire::ReplayStats caught_up, random;
+    add_actor(&caught_up, "actor-0", 401, 2.5);
+    add_actor(&caught_up, "actor-1", 401, 0.5);
+    add_actor(&caught_up, "actor-2", 1, 9.0, /*last_seen=*/60);
+    add_actor(&random, "actor-0", 0, 2.5);
+    fleet.observe(401, 420, caught_up);
+    fleet.observe(401, 430, random);
     fleet.row({.wall_s = 12, .env_steps = 3000, .updates = 500, .published_version = 401, .learner_wait_s = 4}, &r);
   }
   const auto rows = read_csv(path);
@@ -71,9 +80,11 @@ TEST(FleetMetrics, RowsCoverTheIntervalSinceThePreviousOne) {
   EXPECT_EQ(num("transitions_in_per_s"), 1000);
   EXPECT_EQ(num("samples_out_per_s"), 20000);
   EXPECT_EQ(num("updates_per_s"), 200);
-  EXPECT_EQ(num("weight_lag_mean"), 70);  // (401 - 301 + 401 - 361) / 2
+  // The row's own sample: lags 401 - 301 and 401 - 361, mean 70; ages (version v: after v - 1 updates) 200 and
+  // 140, mean 170. Over the interval's two samples:
+  EXPECT_EQ(num("weight_lag_mean"), 35);  // (0 + 70) / 2
   EXPECT_EQ(num("weight_lag_max"), 100);
-  EXPECT_EQ(num("policy_age_mean"), 170);  // version v holds 500 - (v - 1) updates: (200 + 140) / 2
+  EXPECT_EQ(num("policy_age_mean"), 95);  // (20 + 170) / 2
   EXPECT_EQ(num("policy_age_max"), 200);
   EXPECT_EQ(num("learner_wait_s"), 1);
   EXPECT_EQ(num("actor_ack_wait_s"), 0.5);  // (0.5 + 0.5) / 2

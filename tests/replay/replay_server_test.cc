@@ -336,6 +336,45 @@ TEST(ReplayServer, AnActorsWindowNarrowsToOneBatchWhileTheLimiterHoldsItAndWiden
   EXPECT_EQ(server->stats().held_inserts, 0u);
 }
 
+TEST(ReplayServer, AnActorWaitingForRoomBeforeActingWaitsForTheHeldBatchesAckAndNotOnceStopped) {
+  // 1 sample per insert, error buffer 16: an insert lands while diff <= 17.
+  zmq::context_t context(1);
+  RunningServer server(config(/*min_size=*/1, /*samples_per_insert=*/1, /*error_buffer=*/16));
+  Peer learner(context, server->learner_endpoint(), "learner-0");
+  learner.send(hello(wire::ROLE_LEARNER, "learner-0"));
+  ASSERT_TRUE(learner.hello_reply().accepted());
+  std::atomic<bool> stop{false};
+  ReplaySink sink(context, server->actor_endpoint(),
+                  {.role = wire::ROLE_ACTOR, .peer_id = "actor-0", .env_id = "Test-v0", .obs_dim = kObs,
+                   .act_dim = kAct, .algo = "td3"},
+                  {.window = 1, .stop_grace_s = 5}, quiet_logger(), stop);
+  sink.connect();
+  for (int i = 0; i < 4; ++i) sink.add(numbered(8 * i, 8));  // 3 land at once (diff 24), the 4th is held
+  ASSERT_TRUE(eventually(*server, [](const ReplayServerStats& s) { return s.held_inserts == 1; }));
+  const auto timed_wait = [&] {
+    const auto start = std::chrono::steady_clock::now();
+    sink.wait_for_room();
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
+
+  stop = true;
+  EXPECT_LT(timed_wait(), 0.5) << "once stopped it does not wait (the grace is for batches already gathered)";
+  EXPECT_EQ(sink.in_flight(), 1);
+  stop = false;
+
+  std::thread sampler([&] {
+    std::this_thread::sleep_for(300ms);
+    learner.send(sample_request(1, 8));  // diff 24 - 8 = 16: the held batch lands
+    EXPECT_TRUE(learner.sample_reply().error().empty());
+  });
+  EXPECT_GT(timed_wait(), 0.2) << "with the window full it waits for the ack";
+  sampler.join();
+  EXPECT_EQ(sink.in_flight(), 0);
+  EXPECT_EQ(sink.counters().acked, 4);
+  EXPECT_GT(sink.counters().ack_wait_s, 0.2);
+  EXPECT_LT(timed_wait(), 0.05) << "with room it returns at once";
+}
+
 // An actor's ReplaySink packing batches of 8 into messages of up to 16, against a replay whose limiter (1 sample
 // per insert, error buffer 16) lets a message land while diff <= 17, and a learner sampling 16 at a time.
 class PackingActor {
