@@ -208,6 +208,13 @@ class NullSink final : public es::TransitionSink {
   void add(const es::TransitionBatch&) override {}
 };
 
+// One step of es-actor's loop, less its weight polling: when sending, it waits for room in the window before
+// each batch.
+void actor_step(es::ActorLoop& actor, es::TransitionSink& to, es::ReplaySink* sending) {
+  if (sending && actor.between_batches()) sending->wait_for_room();
+  actor.step(to);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -306,10 +313,7 @@ int main(int argc, char** argv) {
         replay_sink->set_policy_version(1);
       }
       if (replay_sink) {
-        auto send = [&] {
-          if (s.actor->between_batches()) replay_sink->wait_for_room();
-          s.actor->step(*replay_sink);
-        };
+        auto send = [&] { actor_step(*s.actor, *replay_sink, replay_sink.get()); };
         es::bench::calibrate(send, seconds);  // past the connection's first-message costs
       }
       // With no episode ended in the warm-up, the time limit: the likeliest end of episodes that long.
@@ -336,13 +340,9 @@ int main(int argc, char** argv) {
         };
         // One actor step is a round: one env step in each env.
         const double actor_steps = static_cast<double>(s.actor_n * num_envs);
-        // es-actor's loop, less its weight polling: with a ReplaySink, it waits for room before each batch.
         auto timed_window = [&](es::TransitionSink& to, es::ReplaySink* sending) {
           for (RecordingEnv* r : s.recorders) r->begin_window(s.actor_n);
-          auto act = [&] {
-            if (sending && s.actor->between_batches()) sending->wait_for_room();
-            s.actor->step(to);
-          };
+          auto act = [&] { actor_step(*s.actor, to, sending); };
           const double seconds = es::bench::time_loop(act, s.actor_n);
           for (RecordingEnv* r : s.recorders) r->end_window();
           return seconds;
