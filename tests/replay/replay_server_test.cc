@@ -303,69 +303,77 @@ TEST(ReplayServer, HoldsSamplesUntilTheMinSizeThenKeepsTheRatio) {
   EXPECT_GT(s.sample_wait_s, 0.1);
 }
 
+// A replay whose limiter (1 sample per insert, error buffer 16) lets an insert land while diff <= 17, a learner
+// connected to it, and an actor's ReplaySink with the given options, connected; stop() is the sink's.
+class LimitedReplay {
+ public:
+  explicit LimitedReplay(ReplaySinkOptions options)
+      : server_(config(/*min_size=*/1, /*samples_per_insert=*/1, /*error_buffer=*/16)),
+        learner_(context_, server_->learner_endpoint(), "learner-0"),
+        sink_(context_, server_->actor_endpoint(),
+              {.role = wire::ROLE_ACTOR, .peer_id = "actor-0", .env_id = "Test-v0", .obs_dim = kObs, .act_dim = kAct,
+               .algo = "td3"},
+              options, quiet_logger(), stop_) {
+    learner_.send(hello(wire::ROLE_LEARNER, "learner-0"));
+    EXPECT_TRUE(learner_.hello_reply().accepted());
+    sink_.connect();
+  }
+  ReplaySink& sink() { return sink_; }
+  ReplayServer& server() { return *server_; }
+  std::atomic<bool>& stop() { return stop_; }
+  // `times` requests for `batch` transitions in flight at once, then their replies.
+  void sample(uint32_t batch, int times = 1) {
+    for (int i = 0; i < times; ++i) learner_.send(sample_request(request_++, batch));
+    for (int i = 0; i < times; ++i) EXPECT_TRUE(learner_.sample_reply().error().empty());
+  }
+
+ private:
+  zmq::context_t context_{1};
+  RunningServer server_;
+  Peer learner_;
+  std::atomic<bool> stop_{false};
+  ReplaySink sink_;
+  uint64_t request_ = 1;
+};
+
 TEST(ReplayServer, AnActorsWindowNarrowsToOneBatchWhileTheLimiterHoldsItAndWidensAsAcksComeBackUnheld) {
-  // 1 sample per insert, error buffer 16: an insert lands while diff <= 17, a sample of 8 while diff >= -7.
-  zmq::context_t context(1);
-  RunningServer server(config(/*min_size=*/1, /*samples_per_insert=*/1, /*error_buffer=*/16));
-  Peer learner(context, server->learner_endpoint(), "learner-0");
-  learner.send(hello(wire::ROLE_LEARNER, "learner-0"));
-  ASSERT_TRUE(learner.hello_reply().accepted());
-  const std::atomic<bool> stop{false};
-  ReplaySink sink(context, server->actor_endpoint(),
-                  {.role = wire::ROLE_ACTOR, .peer_id = "actor-0", .env_id = "Test-v0", .obs_dim = kObs,
-                   .act_dim = kAct, .algo = "td3"},
-                  {.window = 4, .max_transitions_per_message = 8}, quiet_logger(), stop);
-  sink.connect();
-  uint64_t request = 1;
-  const auto sample = [&](int times) {
-    for (int i = 0; i < times; ++i) learner.send(sample_request(request++, 8));
-    for (int i = 0; i < times; ++i) ASSERT_TRUE(learner.sample_reply().error().empty());
-  };
+  // A sample of 8 is allowed while diff >= -7.
+  LimitedReplay replay({.window = 4, .max_transitions_per_message = 8});
+  ReplaySink& sink = replay.sink();
   for (int i = 0; i < 7; ++i) sink.add(numbered(8 * i, 8));  // 3 stored at once (diff 24), the next 4 held
-  ASSERT_TRUE(eventually(*server, [](const ReplayServerStats& s) { return s.held_inserts == 4; }));
+  ASSERT_TRUE(eventually(replay.server(), [](const ReplayServerStats& s) { return s.held_inserts == 4; }));
   EXPECT_EQ(sink.window(), 4) << "acks of batches stored at once leave the window whole";
-  sample(4);  // each sample lets one held batch land
+  replay.sample(8, 4);  // each sample lets one held batch land
   sink.drain(3.0);
   EXPECT_EQ(sink.counters().acked, 7);
   EXPECT_EQ(sink.window(), 1) << "acks of held batches narrow it to one";
-  sample(3);  // diff 0: the next three inserts land at once
+  replay.sample(8, 3);  // diff 0: the next three inserts land at once
   for (int i = 7; i < 10; ++i) sink.add(numbered(8 * i, 8));
   sink.drain(3.0);
   EXPECT_EQ(sink.counters().acked, 10);
   EXPECT_EQ(sink.window(), 4) << "each ack of a batch stored at once widens it by one";
-  EXPECT_EQ(server->stats().held_inserts, 0u);
+  EXPECT_EQ(replay.server().stats().held_inserts, 0u);
 }
 
 TEST(ReplayServer, AnActorWaitingForRoomBeforeActingWaitsForTheHeldBatchesAckAndNotOnceStopped) {
-  // 1 sample per insert, error buffer 16: an insert lands while diff <= 17.
-  zmq::context_t context(1);
-  RunningServer server(config(/*min_size=*/1, /*samples_per_insert=*/1, /*error_buffer=*/16));
-  Peer learner(context, server->learner_endpoint(), "learner-0");
-  learner.send(hello(wire::ROLE_LEARNER, "learner-0"));
-  ASSERT_TRUE(learner.hello_reply().accepted());
-  std::atomic<bool> stop{false};
-  ReplaySink sink(context, server->actor_endpoint(),
-                  {.role = wire::ROLE_ACTOR, .peer_id = "actor-0", .env_id = "Test-v0", .obs_dim = kObs,
-                   .act_dim = kAct, .algo = "td3"},
-                  {.window = 1, .stop_grace_s = 5}, quiet_logger(), stop);
-  sink.connect();
+  LimitedReplay replay({.window = 1, .stop_grace_s = 5});
+  ReplaySink& sink = replay.sink();
   for (int i = 0; i < 4; ++i) sink.add(numbered(8 * i, 8));  // 3 land at once (diff 24), the 4th is held
-  ASSERT_TRUE(eventually(*server, [](const ReplayServerStats& s) { return s.held_inserts == 1; }));
+  ASSERT_TRUE(eventually(replay.server(), [](const ReplayServerStats& s) { return s.held_inserts == 1; }));
   const auto timed_wait = [&] {
     const auto start = std::chrono::steady_clock::now();
     sink.wait_for_room();
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   };
 
-  stop = true;
+  replay.stop() = true;
   EXPECT_LT(timed_wait(), 0.5) << "once stopped it does not wait (the grace is for batches already gathered)";
   EXPECT_EQ(sink.in_flight(), 1);
-  stop = false;
+  replay.stop() = false;
 
   std::thread sampler([&] {
     std::this_thread::sleep_for(300ms);
-    learner.send(sample_request(1, 8));  // diff 24 - 8 = 16: the held batch lands
-    EXPECT_TRUE(learner.sample_reply().error().empty());
+    replay.sample(8);  // diff 24 - 8 = 16: the held batch lands
   });
   EXPECT_GT(timed_wait(), 0.2) << "with the window full it waits for the ack";
   sampler.join();
@@ -375,47 +383,26 @@ TEST(ReplayServer, AnActorWaitingForRoomBeforeActingWaitsForTheHeldBatchesAckAnd
   EXPECT_LT(timed_wait(), 0.05) << "with room it returns at once";
 }
 
-// An actor's ReplaySink packing batches of 8 into messages of up to 16, against a replay whose limiter (1 sample
-// per insert, error buffer 16) lets a message land while diff <= 17, and a learner sampling 16 at a time.
-class PackingActor {
+// An actor's ReplaySink packing batches of 8 into messages of up to 16 under the limited replay, and a learner
+// sampling 16 at a time.
+class PackingActor : public LimitedReplay {
  public:
-  explicit PackingActor(int window)
-      : server_(config(/*min_size=*/1, /*samples_per_insert=*/1, /*error_buffer=*/16)),
-        learner_(context_, server_->learner_endpoint(), "learner-0"),
-        sink_(context_, server_->actor_endpoint(),
-              {.role = wire::ROLE_ACTOR, .peer_id = "actor-0", .env_id = "Test-v0", .obs_dim = kObs, .act_dim = kAct,
-               .algo = "td3"},
-              {.window = window, .max_transitions_per_message = 16}, quiet_logger(), stop_) {
-    learner_.send(hello(wire::ROLE_LEARNER, "learner-0"));
-    EXPECT_TRUE(learner_.hello_reply().accepted());
-    sink_.connect();
-  }
-  ReplaySink& sink() { return sink_; }
-  ReplayServer& server() { return *server_; }
+  explicit PackingActor(int window) : LimitedReplay({.window = window, .max_transitions_per_message = 16}) {}
   void add() {
-    sink_.add(numbered(next_, 8));
+    sink().add(numbered(next_, 8));
     next_ += 8;
   }
-  void sample() {
-    learner_.send(sample_request(request_++, 16));
-    EXPECT_TRUE(learner_.sample_reply().error().empty());
-  }
+  void sample() { LimitedReplay::sample(16); }
   // Lets the one held message land, once it is held (a sample arriving first would let it land unheld); true
   // when the replay has stored `inserted_after` transitions then.
   bool release(int64_t inserted_after) {
-    if (!eventually(*server_, [](const ReplayServerStats& s) { return s.held_inserts == 1; })) return false;
+    if (!eventually(server(), [](const ReplayServerStats& s) { return s.held_inserts == 1; })) return false;
     sample();
-    return eventually(*server_, [&](const ReplayServerStats& s) { return s.inserted == inserted_after; });
+    return eventually(server(), [&](const ReplayServerStats& s) { return s.inserted == inserted_after; });
   }
 
  private:
-  zmq::context_t context_{1};
-  RunningServer server_;
-  Peer learner_;
-  const std::atomic<bool> stop_{false};
-  ReplaySink sink_;
   int64_t next_ = 0;
-  uint64_t request_ = 1;
 };
 
 TEST(ReplayServer, AnActorPacksBatchesIntoMessagesOnlyWhileItsWindowIsWhole) {
