@@ -150,12 +150,14 @@ bool ReplaySink::await_room(int batches, bool within_grace) {
 void ReplaySink::wait_for_room() { await_room(packed_batches_ + 1, /*within_grace=*/false); }
 
 void ReplaySink::drain(double timeout_s) {
-  const auto start = Clock::now();
+  drain_until_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(timeout_s));
   if (packed_batches_ > 0) send_packed();
-  while (!in_flight_.empty() && seconds_since(start) < timeout_s && !stopping()) pump(0.05);
+  while (!in_flight_.empty() && !stopping()) pump(0.05);
+  drain_until_.reset();
 }
 
 bool ReplaySink::stopping() {
+  if (drain_until_ && Clock::now() >= *drain_until_) return true;
   if (!stop_.load(std::memory_order_relaxed)) return false;
   if (!stopped_at_) stopped_at_ = Clock::now();
   return seconds_since(*stopped_at_) >= options_.stop_grace_s;

@@ -67,8 +67,8 @@ class ReplaySink final : public TransitionSink {
   // Blocks while one more batch could not go at once (a full window, or no replay), until stop: a loop that
   // calls it before acting acts with the newest weights, not with those of a batch that would wait to be sent.
   void wait_for_room();
-  // Sends what is packed, then waits up to timeout_s for the acknowledgements still owed (at shutdown, stop or
-  // not: within the grace).
+  // Sends what is packed, then waits for the acknowledgements still owed: for timeout_s at most, a replay that is
+  // gone included (at shutdown; once stopped, within the grace too).
   void drain(double timeout_s);
 
   // The version of the weights acting from now on (0: random actions), reported with each batch.
@@ -91,7 +91,7 @@ class ReplaySink final : public TransitionSink {
   // Waits while a message of `batches` more could not go, until stop (or, within_grace, stop_grace_s after it);
   // false when it gave up.
   bool await_room(int batches, bool within_grace);
-  // True once stop has been true for stop_grace_s.
+  // True once stop has been true for stop_grace_s, or drain()'s time is up.
   bool stopping();
 
   ReplayConnection connection_;
@@ -99,6 +99,7 @@ class ReplaySink final : public TransitionSink {
   std::shared_ptr<spdlog::logger> log_;
   const std::atomic<bool>& stop_;
   std::optional<std::chrono::steady_clock::time_point> stopped_at_;  // when stop was first seen true
+  std::optional<std::chrono::steady_clock::time_point> drain_until_;  // while drain() runs
 
   struct InFlight {
     uint64_t sequence;

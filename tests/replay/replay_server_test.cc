@@ -11,6 +11,7 @@
 #include <cmath>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -301,6 +302,27 @@ TEST(ReplayServer, HoldsSamplesUntilTheMinSizeThenKeepsTheRatio) {
   const ReplayServerStats s = c.server->stats();
   EXPECT_GT(s.insert_wait_s, 0.1);
   EXPECT_GT(s.sample_wait_s, 0.1);
+}
+
+TEST(ReplayServer, AnActorsDrainEndsInItsTimeWithItsReplayGone) {
+  zmq::context_t context(1);
+  std::optional<RunningServer> server(std::in_place, config());
+  const std::atomic<bool> stop{false};
+  ReplaySink sink(context, (*server)->actor_endpoint(),
+                  {.role = wire::ROLE_ACTOR, .peer_id = "actor-0", .env_id = "Test-v0", .obs_dim = kObs,
+                   .act_dim = kAct, .algo = "td3"},
+                  {.window = 4}, quiet_logger(), stop);
+  sink.connect();
+  sink.add(numbered(0, 8));
+  ASSERT_EQ(sink.packed(), 8) << "a whole window packs it";
+  server.reset();  // its sockets close
+  std::this_thread::sleep_for(200ms);
+  const auto start = std::chrono::steady_clock::now();
+  sink.drain(0.5);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 2.0)
+      << "the drain must not wait for a replay that is gone";
+  EXPECT_EQ(sink.counters().dropped, 1) << "the message found no replay to go to";
+  EXPECT_EQ(sink.packed(), 0);
 }
 
 // A replay whose limiter (1 sample per insert, error buffer 16) lets an insert land while diff <= 17, a learner
