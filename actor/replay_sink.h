@@ -88,8 +88,8 @@ class ReplaySink final : public TransitionSink {
   void add_episodes(const TransitionBatch& batch, wire::Transitions* msg);
   // Sends the packed message, first waiting for room in the window.
   void send_packed();
-  // Waits while a message of `batches` more could not go, until stop (or, within_grace, stop_grace_s after it);
-  // false when it gave up.
+  // Waits while a message of `batches` more could not go, until stop (within_grace: until stopping()); false when
+  // it gave up.
   bool await_room(int batches, bool within_grace);
   // True once stop has been true for stop_grace_s, or drain()'s time is up.
   bool stopping();
