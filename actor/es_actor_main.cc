@@ -139,9 +139,9 @@ int main(int argc, char** argv) {
     const auto status = [&] {
       const es::ReplaySinkCounters& c = sink.counters();
       log->info("{} env steps, {} episodes (last return {:.1f}), policy version {}, {} batches acked ({} "
-                "transitions), {} lost, {} refused, {} dropped, ack wait {:.1f} s, {} weights refused",
+                "transitions), {} lost, {} refused, {} dropped, {} unconfirmed, ack wait {:.1f} s, {} weights refused",
                 actor.steps(), episodes, last_return, actor.policy_version(), c.acked, c.transitions_acked, c.lost,
-                c.refused, c.dropped, c.ack_wait_s, weights.refused());
+                c.refused, c.dropped, c.unconfirmed, c.ack_wait_s, weights.refused());
     };
     const auto status_every = std::chrono::duration<double>(flags.status_every_s);
     auto next_status = std::chrono::steady_clock::now() + status_every;

@@ -154,6 +154,12 @@ void ReplaySink::drain(double timeout_s) {
   if (packed_batches_ > 0) send_packed();
   while (!in_flight_.empty() && !stopping()) pump(0.05);
   drain_until_.reset();
+  counters_.unconfirmed = static_cast<int64_t>(in_flight_.size());
+  if (in_flight_.empty()) return;
+  int64_t transitions = 0;
+  for (const InFlight& m : in_flight_) transitions += m.transitions;
+  log_->warn("{} messages ({} transitions) still unacknowledged by es-replay at {} when the drain ended",
+             in_flight_.size(), transitions, connection_.endpoint());
 }
 
 bool ReplaySink::stopping() {

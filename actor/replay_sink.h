@@ -48,6 +48,7 @@ struct ReplaySinkCounters {
   int64_t refused = 0;   // messages the replay acknowledged with an error
   int64_t lost = 0;      // messages in flight when the replay restarted
   int64_t dropped = 0;   // messages given up unsent because the actor was stopping
+  int64_t unconfirmed = 0;  // messages still unacknowledged when drain() gave up: the replay may not hold them
   int64_t transitions_acked = 0;
   double ack_wait_s = 0;  // time add() spent blocked on a full window or an absent replay
 };
@@ -68,7 +69,8 @@ class ReplaySink final : public TransitionSink {
   // calls it before acting acts with the newest weights, not with those of a batch that would wait to be sent.
   void wait_for_room();
   // Sends what is packed, then waits for the acknowledgements still owed: for timeout_s at most, a replay that is
-  // gone included (at shutdown; once stopped, within the grace too).
+  // gone included (at shutdown; once stopped, within the grace too). What is still owed then counts as
+  // unconfirmed.
   void drain(double timeout_s);
 
   // The version of the weights acting from now on (0: random actions), reported with each batch.

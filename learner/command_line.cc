@@ -1,7 +1,7 @@
 #include "learner/command_line.h"
 
 #include <algorithm>
-#include <csignal>
+#include <signal.h>  // sigaction
 #include <filesystem>
 #include <fstream>
 #include <vector>
@@ -84,8 +84,12 @@ void write_config(const RunDir& run, CLI::App& app) {
 }
 
 const std::atomic<bool>& stop_on_signals() {
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
+  // A SIGINT ignored on entry stays ignored, as for any Unix tool: a script's shell ignores it in the jobs it
+  // starts in the background (es-launch's processes), so that Ctrl-C reaches the script, which stops them in order.
+  struct sigaction on_entry {};
+  sigaction(SIGINT, nullptr, &on_entry);
+  if (on_entry.sa_handler != SIG_IGN) signal(SIGINT, on_signal);
+  signal(SIGTERM, on_signal);
   return g_stop;
 }
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# (d) An actor for another env than the replay's is refused at the handshake: it exits at once with one clear
+# (f) An actor for another env than the replay's is refused at the handshake: it exits at once with one clear
 # error line naming both envs, and the replay, which counts the refusal, serves on.
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 

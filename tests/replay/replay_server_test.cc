@@ -405,6 +405,21 @@ TEST(ReplayServer, AnActorWaitingForRoomBeforeActingWaitsForTheHeldBatchesAckAnd
   EXPECT_LT(timed_wait(), 0.05) << "with room it returns at once";
 }
 
+TEST(ReplayServer, AnActorsDrainCountsTheMessagesStillUnacknowledgedWhenItEnds) {
+  LimitedReplay replay({.window = 4, .max_transitions_per_message = 8});
+  ReplaySink& sink = replay.sink();
+  for (int i = 0; i < 4; ++i) sink.add(numbered(8 * i, 8));  // 3 land at once (diff 24), the 4th is held
+  ASSERT_TRUE(eventually(replay.server(), [](const ReplayServerStats& s) { return s.held_inserts == 1; }));
+  sink.drain(0.3);
+  EXPECT_EQ(sink.counters().acked, 3);
+  EXPECT_EQ(sink.counters().unconfirmed, 1) << "the held message's ack had not come";
+  EXPECT_EQ(sink.counters().dropped, 0) << "it was sent";
+  replay.sample(8);  // the held batch lands
+  sink.drain(3.0);
+  EXPECT_EQ(sink.counters().acked, 4);
+  EXPECT_EQ(sink.counters().unconfirmed, 0) << "a drain that gets every ack leaves nothing unconfirmed";
+}
+
 // An actor's ReplaySink packing batches of 8 into messages of up to 16 under the limited replay, and a learner
 // sampling 16 at a time.
 class PackingActor : public LimitedReplay {
