@@ -84,11 +84,14 @@ void write_config(const RunDir& run, CLI::App& app) {
 }
 
 const std::atomic<bool>& stop_on_signals() {
-  // A SIGINT ignored on entry stays ignored, as for any Unix tool: a script's shell ignores it in the jobs it
-  // starts in the background (es-launch's processes), so that Ctrl-C reaches the script, which stops them in order.
-  struct sigaction on_entry {};
-  sigaction(SIGINT, nullptr, &on_entry);
-  if (on_entry.sa_handler != SIG_IGN) signal(SIGINT, on_signal);
+  // A SIGINT or SIGHUP ignored on entry stays ignored, as for any Unix tool: a script's shell ignores SIGINT in the
+  // jobs it starts in the background (es-launch's processes), so that Ctrl-C reaches the script, which stops them
+  // in order; nohup ignores SIGHUP. Otherwise a closed terminal stops the process as cleanly as SIGTERM.
+  for (const int sig : {SIGINT, SIGHUP}) {
+    struct sigaction on_entry {};
+    sigaction(sig, nullptr, &on_entry);
+    if (on_entry.sa_handler != SIG_IGN) signal(sig, on_signal);
+  }
   signal(SIGTERM, on_signal);
   return g_stop;
 }

@@ -32,8 +32,8 @@ CLI::Validator non_negative();
 // the value the run uses) to <run>/config.toml.
 void write_config(const RunDir& run, CLI::App& app);
 
-// Turns SIGTERM, and SIGINT unless it was ignored on entry, into a flag the process's loop polls; call once, after
-// setup that may not be cut short.
+// Turns SIGTERM, and SIGINT and SIGHUP unless ignored on entry, into a flag the process's loop polls; call once,
+// after setup that may not be cut short.
 const std::atomic<bool>& stop_on_signals();
 
 }  // namespace es

@@ -30,7 +30,7 @@ done
 # stopped PID SECONDS: true once PID has exited (and been reaped, its status in $stop_status) within SECONDS.
 stopped() {
   for _ in $(seq $(($2 * 10))); do
-    if ! kill -0 "$1" 2>/dev/null || [ "$(ps -o stat= -p "$1")" = Z ]; then
+    if ! kill -0 "$1" 2>/dev/null || [[ $(ps -o stat= -p "$1") == Z* ]]; then
       wait "$1"
       stop_status=$?
       return 0
@@ -38,6 +38,18 @@ stopped() {
     sleep 0.1
   done
   return 1
+}
+# expect_clean_stop SIGNAL: signals $pid, which must exit within 30 s with status 130, leaving a checkpoint.
+expect_clean_stop() {
+  kill "-$1" "$pid"
+  if ! stopped "$pid" 30; then
+    fail_check "es-train did not stop on SIG$1"
+    kill -KILL "$pid"
+  elif [ "$stop_status" != 130 ] || [ ! -s "$dir/checkpoints/latest.ckpt" ]; then
+    fail_check "es-train stopped by SIG$1 exited with status $stop_status; checkpoints: $(ls "$dir/checkpoints")"
+  else
+    echo "ok: es-train stopped by SIG$1: status 130 and a checkpoint"
+  fi
 }
 # long_run COMMAND...: COMMAND (es-train, perhaps wrapped) runs into $dir for days, in the background; returns once
 # it is under way, its pid in $pid.
@@ -48,30 +60,23 @@ long_run() {
 }
 
 # A run another es-train is running: the second is refused, and the first goes on untouched. Ctrl-C then stops the
-# first, which checkpoints: a terminal's foreground job takes SIGINT (perl restores the default that a script's
+# first, which checkpoints: a terminal's foreground job takes SIGINT (perl restores the default, which a script's
 # background job lacks).
 dir=$tmp/busy
-# shellcheck disable=SC2016  # perl's own variable
+# shellcheck disable=SC2016  # perl's own variables
 long_run perl -e '$SIG{INT} = "DEFAULT"; exec @ARGV or die "exec: $!\n"' "$program"
 expect_error "in use by another process (pid $pid)" --resume "$dir"
 kill -0 "$pid" 2>/dev/null || fail_check "the running es-train died when a second one was refused"
-kill -INT "$pid"
-if ! stopped "$pid" 30; then fail_check "es-train did not stop on SIGINT"; kill -KILL "$pid"
-elif [ "$stop_status" != 130 ] || [ ! -s "$dir/checkpoints/latest.ckpt" ]; then
-  fail_check "es-train stopped by SIGINT exited with status $stop_status, checkpoint: $(ls "$dir/checkpoints")"
-else echo "ok: es-train stopped by SIGINT: status 130 and a checkpoint"; fi
+expect_clean_stop INT
 
 # Started with SIGINT ignored, as a script's background job is, es-train keeps it ignored, as Unix tools do (so
-# es-launch alone takes Ctrl-C, and stops its processes in order); SIGTERM stops it.
+# es-launch alone takes Ctrl-C, and stops its processes in order). A closed terminal (SIGHUP) stops it cleanly.
 dir=$tmp/background
-long_run "$program"
+# shellcheck disable=SC2016
+long_run perl -e '$SIG{INT} = "IGNORE"; $SIG{HUP} = "DEFAULT"; exec @ARGV or die "exec: $!\n"' "$program"
 kill -INT "$pid"
 if stopped "$pid" 1; then fail_check "es-train started with SIGINT ignored stopped on SIGINT (status $stop_status)"
-else
-  kill -TERM "$pid"
-  if stopped "$pid" 30 && [ "$stop_status" = 130 ]; then echo "ok: SIGINT ignored on entry stays so; SIGTERM stops"
-  else fail_check "es-train did not stop cleanly on SIGTERM (status ${stop_status:-none})"; kill -KILL "$pid"; fi
-fi
+else expect_clean_stop HUP; fi
 
 # Runs a short es-train into $tmp/NAME and checks that its config.toml holds each KEY line (a grep -x pattern).
 # Usage: expect_config NAME "KEY ..." <es-train flags>
