@@ -64,13 +64,24 @@ void write_framed_file(const std::string& path, std::string_view magic, uint32_t
     out.flush();
     if (!out) throw std::runtime_error(path + ": write failed (disk full?)");
   }
-  // fsync before rename: otherwise a power cut can leave the new name pointing at unwritten blocks.
+  // fsync before rename: otherwise a power cut can leave the new name pointing at unwritten blocks. A failed
+  // fsync (blocks the disk could not take after all) must not replace the file that is still whole.
   const int fd = ::open(tmp.c_str(), O_RDONLY);
-  if (fd >= 0) {
-    ::fsync(fd);
-    ::close(fd);
+  if (fd < 0 || ::fsync(fd) != 0) {
+    const std::string why = std::strerror(errno);
+    if (fd >= 0) ::close(fd);
+    std::filesystem::remove(tmp);
+    throw std::runtime_error(path + ": cannot sync " + tmp + " to disk: " + why);
   }
+  ::close(fd);
   std::filesystem::rename(tmp, path);
+  // And the directory, so that the rename itself survives a power cut.
+  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  const int dir_fd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_DIRECTORY);
+  if (dir_fd >= 0) {
+    ::fsync(dir_fd);
+    ::close(dir_fd);
+  }
 }
 
 std::string read_framed_file(const std::string& path, std::string_view magic, uint32_t version) {

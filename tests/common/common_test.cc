@@ -1,10 +1,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include "common/binary_io.h"
@@ -112,6 +114,27 @@ TEST(FramedFile, RoundTripsAndRefusesCorruptTruncatedOrForeignFiles) {
   expect_refused("truncated", "ESTEST", 3u);
   std::filesystem::remove(path);
   expect_refused("cannot open", "ESTEST", 3u);
+}
+
+TEST(FramedFile, AFailedWriteLeavesThePreviousFileWholeAndSaysWhy) {
+  const std::string path = temp_path("kept.bin");
+  write_framed_file(path, "ESTEST", 3, "the last good state");
+  // A file size limit makes the next write fail part way, as a full disk does (EFBIG rather than ENOSPC).
+  rlimit limit{};
+  ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &limit), 0);
+  const rlimit small{.rlim_cur = 4096, .rlim_max = limit.rlim_max};
+  const auto on_xfsz = std::signal(SIGXFSZ, SIG_IGN);  // else the kernel kills the writer
+  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
+  std::string error;
+  try {
+    write_framed_file(path, "ESTEST", 3, std::string(1 << 20, 'x'));
+  } catch (const std::runtime_error& e) {
+    error = e.what();
+  }
+  ::setrlimit(RLIMIT_FSIZE, &limit);
+  std::signal(SIGXFSZ, on_xfsz);
+  EXPECT_NE(error.find(path + ": write failed"), std::string::npos) << "error: '" << error << "'";
+  EXPECT_EQ(read_framed_file(path, "ESTEST", 3), "the last good state");
 }
 
 TEST(Csv, WritesHeaderRowsAndAppendsOnlyUnderTheSameHeader) {
