@@ -64,6 +64,10 @@ void write_framed_file(const std::string& path, std::string_view magic, uint32_t
     out.flush();
     if (!out) throw std::runtime_error(path + ": write failed (disk full?)");
   }
+  replace_file(tmp, path);
+}
+
+void replace_file(const std::string& tmp, const std::string& path) {
   // fsync before rename: otherwise a power cut can leave the new name pointing at unwritten blocks. A failed
   // fsync (blocks the disk could not take after all) must not replace the file that is still whole.
   const int fd = ::open(tmp.c_str(), O_RDONLY);
@@ -74,7 +78,9 @@ void write_framed_file(const std::string& path, std::string_view magic, uint32_t
     throw std::runtime_error(path + ": cannot sync " + tmp + " to disk: " + why);
   }
   ::close(fd);
-  std::filesystem::rename(tmp, path);
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw std::runtime_error(path + ": cannot rename " + tmp + " to it: " + ec.message());
   // And the directory, so that the rename itself survives a power cut.
   const std::filesystem::path dir = std::filesystem::path(path).parent_path();
   const int dir_fd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_DIRECTORY);

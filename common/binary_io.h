@@ -62,7 +62,10 @@ class BinaryReader {
   std::string context_;
 };
 
-// Writes magic/version/payload as one frame to path, atomically (tmp file + fsync + rename).
+// Puts the finished file tmp in path's place so that a power cut leaves one or the other whole: fsync, rename,
+// fsync of the directory. A failed fsync removes tmp and throws, naming path, leaving path as it was.
+void replace_file(const std::string& tmp, const std::string& path);
+// Writes magic/version/payload as one frame to path, atomically (tmp file + replace_file).
 void write_framed_file(const std::string& path, std::string_view magic, uint32_t version, std::string_view payload);
 // Reads and checks a frame; returns the payload. Throws std::runtime_error naming the path and the problem
 // (missing, wrong magic, unsupported version, truncated, checksum mismatch).

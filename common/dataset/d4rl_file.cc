@@ -7,6 +7,8 @@
 #include <stdexcept>
 #include <utility>
 
+#include "common/binary_io.h"
+
 namespace es::dataset {
 namespace {
 
@@ -202,7 +204,7 @@ void write_d4rl(const std::string& path, const D4rlData& d) {
                            (d.next_observations.size() == 0 || d.next_observations.cols() == d.rows());
   if (!sizes_agree) throw std::invalid_argument("dataset " + path + ": arrays of different row counts");
   silence_hdf5();
-  // Written beside the target and renamed over it, so a reader never sees half a file.
+  // Written beside the target and put in its place, so a reader never sees half a file.
   const std::string tmp = path + ".tmp";
   {
     Handle file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
@@ -237,9 +239,7 @@ void write_d4rl(const std::string& path, const D4rlData& d) {
     }
     if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) throw std::runtime_error("dataset " + path + ": cannot flush");
   }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw std::runtime_error("dataset " + path + ": cannot rename " + tmp + ": " + ec.message());
+  replace_file(tmp, path);
 }
 
 }  // namespace es::dataset
