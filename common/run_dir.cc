@@ -13,11 +13,10 @@
 #include <stdexcept>
 
 namespace es {
-namespace {
 
 // flock, not fcntl locks: those a process holds are dropped when it closes any descriptor of the file.
-std::shared_ptr<const int> lock_run(const std::filesystem::path& root) {
-  const std::string path = (root / "lock").string();
+std::shared_ptr<const int> lock_for_this_process(const std::filesystem::path& file, const std::string& guarded) {
+  const std::string path = file.string();
   const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (fd < 0) throw std::runtime_error(path + ": cannot open: " + std::strerror(errno));
   if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
@@ -26,8 +25,8 @@ std::shared_ptr<const int> lock_run(const std::filesystem::path& root) {
     if (err != EWOULDBLOCK) throw std::runtime_error(path + ": cannot lock: " + std::strerror(err));
     std::string holder;
     std::getline(std::ifstream(path) >> std::ws, holder);
-    throw std::runtime_error(root.string() + " is in use by another process" +
-                             (holder.empty() ? "" : " (pid " + holder + ")") + ": one process per run at a time");
+    throw std::runtime_error(guarded + " is in use by another process" +
+                             (holder.empty() ? "" : " (pid " + holder + ")") + ": one process at a time");
   }
   const std::string pid = std::to_string(::getpid()) + "\n";
   if (::ftruncate(fd, 0) != 0 || ::write(fd, pid.data(), pid.size()) != static_cast<ssize_t>(pid.size())) {
@@ -40,8 +39,6 @@ std::shared_ptr<const int> lock_run(const std::filesystem::path& root) {
   });
 }
 
-}  // namespace
-
 RunDir::RunDir(const std::string& path, bool resume) : root_(path) {
   const bool has_run = std::filesystem::exists(root_ / "eval.csv");
   if (resume && !has_run) throw std::runtime_error("--resume " + path + ": no run there (no eval.csv)");
@@ -49,7 +46,7 @@ RunDir::RunDir(const std::string& path, bool resume) : root_(path) {
     throw std::runtime_error("--run-dir " + path + " already holds a run; pass --resume " + path +
                              " to continue it, or choose another --run-dir");
   std::filesystem::create_directories(root_ / "checkpoints");
-  lock_ = lock_run(root_);
+  lock_ = lock_for_this_process(root_ / "lock", root_.string());
 }
 
 std::shared_ptr<spdlog::logger> make_run_logger(const RunDir& run, const std::string& name) {

@@ -30,6 +30,10 @@ class RunDir {
   std::shared_ptr<const int> lock_;  // the locked file's descriptor, closed (and so unlocked) with the last copy
 };
 
+// Locks `file` (flock, created if missing) for this process until the last copy of the result is gone, and
+// writes the pid into it. Throws, naming `guarded` and the holder's pid, when another process holds it.
+std::shared_ptr<const int> lock_for_this_process(const std::filesystem::path& file, const std::string& guarded);
+
 // A logger writing to the terminal (info and up) and to <run>/log.txt (everything).
 std::shared_ptr<spdlog::logger> make_run_logger(const RunDir& run, const std::string& name);
 

@@ -9,6 +9,7 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 
 #include "common/error_line.h"
+#include "common/run_dir.h"
 #include "learner/command_line.h"
 #include "replay/replay_server.h"
 
@@ -128,6 +129,11 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
+    // Two replays on one snapshot would write it in turns, each over the other's (a second es-launch --resume of
+    // a running run would start one): the second is refused before it reads or writes anything.
+    std::shared_ptr<const int> snapshot_lock;
+    if (!config.snapshot_path.empty())
+      snapshot_lock = es::lock_for_this_process(config.snapshot_path + ".lock", "snapshot " + config.snapshot_path);
     auto log = make_logger(run_dir);
     es::ReplayServer server(config, log);
     server.run(es::stop_on_signals());
