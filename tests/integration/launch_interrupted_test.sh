@@ -2,6 +2,7 @@
 # (g) Ctrl-C on es-launch mid-run, as a terminal sends it (SIGINT to the whole process group), and later a closed
 # terminal (SIGHUP to it): each time the actors hand over every env step they took, the learner checkpoints and
 # the replay's snapshot holds all of it; es-launch -- --resume continues the run from there, at last to its end.
+# Stopped while it starts its processes, it leaves none of them running.
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 run=$tmp/run
@@ -40,6 +41,19 @@ interrupt() {
     fail "the replay's snapshot holds $stored transitions, not the $restored restored plus the actors' $total"
   ok "the snapshot holds the $restored transitions restored and all $total env steps the actors took"
 }
+
+# Stopped while it starts its processes, es-launch leaves none of them running.
+for delay in 0 0.02 0.05 0.1; do
+  spawn early "${launch[@]}" "${flags[@]}" --steps 100000000
+  group=${pid_of[early]}
+  sleep "$delay"
+  kill -TERM "$group"
+  finish early 60
+  [ "$exit_status" != 124 ] || fail "es-launch stopped after $delay s did not exit within 60 s"
+  [ -z "$(group_members "$group")" ] || fail "es-launch stopped after $delay s left processes running"
+  rm -rf "$run"
+done
+ok "es-launch stopped 0-0.1 s after its start left no process running"
 
 spawn launch "${launch[@]}" "${flags[@]}" --steps 100000000
 interrupt launch INT 0
