@@ -1,11 +1,13 @@
 #include "learner/command_line.h"
 
-#include <algorithm>
 #include <signal.h>  // sigaction
+
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <vector>
 
+#include "common/binary_io.h"
 #include "common/error_line.h"
 
 namespace es {
@@ -79,8 +81,16 @@ void write_config(const RunDir& run, CLI::App& app) {
     option->capture_default_str();
     if (!option->get_default_str().empty()) option->clear();
   }
-  std::ofstream out(run.file("config.toml"));
-  out << app.config_to_str(/*default_also=*/true, /*write_description=*/false);
+  // Put in place whole: the other processes of a distributed run read it (--resume) while es-learner writes it,
+  // and a half-written one would give them the defaults.
+  const std::string path = run.file("config.toml"), tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::trunc);
+    out << app.config_to_str(/*default_also=*/true, /*write_description=*/false);
+    out.flush();
+    if (!out) throw std::runtime_error(path + ": cannot write " + tmp);
+  }
+  replace_file(tmp, path);
 }
 
 const std::atomic<bool>& stop_on_signals() {
