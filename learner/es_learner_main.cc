@@ -33,9 +33,9 @@ int main(int argc, char** argv) {
   if (const auto exit_code = es::parse_command_line(app, config, argc, argv, "es-learner")) return *exit_code;
   try {
     es::RunDir run(config.run_dir, !config.resume.empty());
-    es::write_config(run, app);
     auto log = es::make_run_logger(run, "es-learner");
     es::DistributedLearner learner(config, fleet, run, log);
+    es::write_config(run, app);  // once the run is accepted: a refused --resume leaves it as it was
     const std::atomic<bool>& stop = es::stop_on_signals();
     learner.run(stop);
     return stop.load() ? 130 : 0;

@@ -13,19 +13,17 @@ int main(int argc, char** argv) {
   if (const auto exit_code = es::parse_command_line(app, config, argc, argv, "es-train")) return *exit_code;
   try {
     es::RunDir run(config.run_dir, !config.resume.empty());
-    es::write_config(run, app);
     auto log = es::make_run_logger(run, "es-train");
-    const std::atomic<bool>* stop = nullptr;
-    if (config.dataset.empty()) {
-      es::Trainer trainer(config, run, log);
-      stop = &es::stop_on_signals();
-      trainer.run(*stop);
-    } else {
-      es::OfflineTrainer trainer(config, run, log);
-      stop = &es::stop_on_signals();
-      trainer.run(*stop);
-    }
-    return stop->load() ? 130 : 0;
+    // config.toml is written once the trainer has accepted the run (a resume's checkpoint included): a refused
+    // --resume with other flags must leave the run as it was.
+    const auto train = [&](auto&& trainer) {
+      es::write_config(run, app);
+      const std::atomic<bool>& stop = es::stop_on_signals();
+      trainer.run(stop);
+      return stop.load() ? 130 : 0;
+    };
+    if (config.dataset.empty()) return train(es::Trainer(config, run, log));
+    return train(es::OfflineTrainer(config, run, log));
   } catch (const std::exception& e) {
     es::print_error("es-train", e.what());
     return 1;

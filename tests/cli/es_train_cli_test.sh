@@ -69,6 +69,12 @@ expect_error "in use by another process (pid $pid)" --resume "$dir"
 kill -0 "$pid" 2>/dev/null || fail_check "the running es-train died when a second one was refused"
 expect_clean_stop INT
 
+# A --resume refused by the run's checkpoint (another env) leaves the run as it was: its config.toml too, so a
+# plain --resume still continues it.
+cp "$dir/config.toml" "$tmp/config.before"
+expect_error "checkpoint is td3 on Hopper-v2, this run is td3 on Walker2d-v2" --resume "$dir" --env Walker2d-v2
+cmp -s "$dir/config.toml" "$tmp/config.before" || fail_check "a refused --resume rewrote the run's config.toml"
+
 # Started with SIGINT ignored, as a script's background job is, es-train keeps it ignored, as Unix tools do (so
 # es-launch alone takes Ctrl-C, and stops its processes in order). A closed terminal (SIGHUP) stops it cleanly.
 dir=$tmp/background

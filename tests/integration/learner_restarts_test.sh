@@ -48,6 +48,17 @@ for i in 0 1; do kill -CONT "${pid_of[actor-$i]}"; done
 at=$(checkpoint_step)
 ok "es-learner killed with train.csv at $(csv_last "$train" env_steps) env steps, its checkpoint at $at"
 
+# A --resume its checkpoint refuses (another env) leaves the run as it was: config.toml, and the rows past the
+# checkpoint, which the real resume below drops.
+cp "$run/config.toml" "$tmp/config.before"
+spawn refused "$learner_bin" --resume "$run" "${learner_flags[@]}" --env Walker2d-v2
+finish refused 30
+[ "$exit_status" = 1 ] || fail "es-learner resuming a Hopper run as Walker2d-v2 exited with status $exit_status"
+grep -q "checkpoint is td3 on Hopper-v2, this run is td3 on Walker2d-v2" "$tmp/refused.log" ||
+  fail "the refused resume did not name both envs: $(tail -n 1 "$tmp/refused.log")"
+cmp -s "$run/config.toml" "$tmp/config.before" || fail "a refused --resume rewrote the run's config.toml"
+ok "a resume as Walker2d-v2 was refused and left config.toml as it was"
+
 before=$(updates)
 spawn learner-again "$learner_bin" --resume "$run" "${learner_flags[@]}"
 wait_until 60 "the resumed learner starts" grep -q 'resumed from' "$run/log.txt"
