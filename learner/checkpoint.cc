@@ -1,5 +1,6 @@
 #include "learner/checkpoint.h"
 
+#include <filesystem>
 #include <sstream>
 
 namespace es {
@@ -27,6 +28,14 @@ double read_checkpoint(const std::string& path, const CheckpointFormat& format, 
   const double wall_s = r.pod<double>("wall time");
   read_parts(r, version);
   return wall_s;
+}
+
+bool resumes_from_checkpoint(const TrainConfig& config, const std::string& path, spdlog::logger& log) {
+  if (config.resume.empty()) return false;
+  if (std::filesystem::exists(path)) return true;
+  log.warn("--resume {}: no checkpoint yet ({}): the run died before its first, so it starts again from step 0, "
+           "its CSVs afresh", config.resume, path);
+  return false;
 }
 
 }  // namespace es

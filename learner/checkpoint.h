@@ -10,6 +10,8 @@
 #include <string>
 #include <string_view>
 
+#include <spdlog/logger.h>
+
 #include "common/binary_io.h"
 #include "learner/train_config.h"
 
@@ -27,5 +29,9 @@ void write_checkpoint(const std::string& path, const CheckpointFormat& format, c
 // wall time. Throws std::runtime_error naming the path and the problem.
 double read_checkpoint(const std::string& path, const CheckpointFormat& format, const TrainConfig& config,
                        const std::function<void(BinaryReader&, uint32_t version)>& read_parts);
+// Whether the run continues from the checkpoint at path: a --resume with one written. A run that died before its
+// first checkpoint has none; resumed, it starts again from step 0 in its directory (its CSVs afresh), and `log`
+// says so.
+bool resumes_from_checkpoint(const TrainConfig& config, const std::string& path, spdlog::logger& log);
 
 }  // namespace es

@@ -44,7 +44,7 @@ DistributedLearner::DistributedLearner(TrainConfig config, FleetConfig fleet, Ru
       std::make_unique<WeightPublisher>(context_, fleet_.weights_bind, me, layer_widths(agent_->policy_spec()), log_);
   evaluator_ = std::make_unique<AsyncEvaluator>(std::move(eval_env), make_policy(*agent_, box_), config_.eval_episodes,
                                                 config_.seed + 100);
-  const bool resume = !config_.resume.empty();
+  const bool resume = resumes_from_checkpoint(config_, run_.checkpoint("latest.ckpt"), *log_);
   TrainWindow window;
   const double wall_offset_s = resume ? load_checkpoint(&window) : 0.0;
   const auto resumed_at = resume ? std::optional(env_steps_) : std::nullopt;

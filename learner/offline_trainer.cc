@@ -72,7 +72,7 @@ OfflineTrainer::OfflineTrainer(TrainConfig config, RunDir run, std::shared_ptr<s
       data_(load_data(config_, eval_env_->spec(), box_)),
       sampler_(Rng::derive(config_.seed, 2).next_u64()),
       agent_(make_agent(config_, eval_env_->spec().obs_dim, box_)) {
-  const bool resume = !config_.resume.empty();
+  const bool resume = resumes_from_checkpoint(config_, run_.checkpoint("latest.ckpt"), *log_);
   TrainWindow window;
   const double wall_offset_s = resume ? load_checkpoint(&window) : 0.0;
   const auto resumed_at =

@@ -45,7 +45,7 @@ Trainer::Trainer(TrainConfig config, RunDir run, std::shared_ptr<spdlog::logger>
               Rng::derive(config_.seed, 2).next_u64()) {
   actor_ = std::make_unique<ActorLoop>(env::make_env(config_.env, env_options(config_)), make_policy(*agent_, box_),
                                        config_.exploration, Rng::derive(config_.seed, 0).next_u64());
-  const bool resume = !config_.resume.empty();
+  const bool resume = resumes_from_checkpoint(config_, run_.checkpoint("latest.ckpt"), *log_);
   TrainWindow window;
   const double wall_offset_s = resume ? load_checkpoint(&window) : 0.0;
   const auto resumed_at = resume ? std::optional(actor_->steps()) : std::nullopt;

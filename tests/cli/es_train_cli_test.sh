@@ -84,6 +84,25 @@ kill -INT "$pid"
 if stopped "$pid" 1; then fail_check "es-train started with SIGINT ignored stopped on SIGINT (status $stop_status)"
 else expect_clean_stop HUP; fi
 
+# A run killed before its first checkpoint, resumed, starts again from step 0 in its directory (rather than being
+# refused by --resume for want of a checkpoint and by --run-dir for holding a run), and writes the rows a run
+# never stopped writes.
+dir=$tmp/unchecked
+short=(--steps 1200 --start-steps 1000 --eval-every 600 --eval-episodes 1 --threads 1)
+"$program" "${short[@]}" --run-dir "$tmp/whole" >/dev/null 2>&1 || fail_check "the reference run failed"
+long_run "$program" --checkpoint-every 0
+kill -KILL "$pid"
+stopped "$pid" 30
+if "$program" --resume "$dir" "${short[@]}" >"$tmp/out" 2>&1; then
+  grep -q "no checkpoint yet .* starts again from step 0" "$tmp/out" || fail_check "the resume did not say it starts again"
+  cut -d, -f1,2,4- "$dir/eval.csv" >"$tmp/eval.resumed"
+  cut -d, -f1,2,4- "$tmp/whole/eval.csv" >"$tmp/eval.whole"
+  cmp -s "$tmp/eval.resumed" "$tmp/eval.whole" || fail_check "the restarted run's eval.csv differs from a whole run's"
+  echo "ok: a run killed before its first checkpoint, resumed, started again and wrote a whole run's eval.csv"
+else
+  fail_check "resuming a run killed before its first checkpoint failed: $(tail -n 1 "$tmp/out")"
+fi
+
 # Runs a short es-train into $tmp/NAME and checks that its config.toml holds each KEY line (a grep -x pattern).
 # Usage: expect_config NAME "KEY ..." <es-train flags>
 expect_config() {
