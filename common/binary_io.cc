@@ -50,21 +50,27 @@ std::string BinaryReader::string(const char* what, size_t max_size) {
   return s;
 }
 
-void write_framed_file(const std::string& path, std::string_view magic, uint32_t version, std::string_view payload) {
+void write_file_whole(const std::string& path, const std::function<void(std::ostream&)>& write) {
   const std::string tmp = path + ".tmp";
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) throw std::runtime_error(path + ": cannot open " + tmp + " for writing: " + std::strerror(errno));
+    write(out);
+    out.flush();
+    if (!out) throw std::runtime_error(path + ": write failed (disk full?)");
+  }
+  replace_file(tmp, path);
+}
+
+void write_framed_file(const std::string& path, std::string_view magic, uint32_t version, std::string_view payload) {
+  write_file_whole(path, [&](std::ostream& out) {
     BinaryWriter w(out);
     w.bytes(padded_magic(magic).data(), kMagicSize);
     w.pod<uint32_t>(version);
     w.pod<uint64_t>(payload.size());
     w.pod<uint32_t>(crc32(payload.data(), payload.size()));
     w.bytes(payload.data(), payload.size());
-    out.flush();
-    if (!out) throw std::runtime_error(path + ": write failed (disk full?)");
-  }
-  replace_file(tmp, path);
+  });
 }
 
 void replace_file(const std::string& tmp, const std::string& path) {

@@ -5,6 +5,7 @@
 // new one; a torn or corrupted file fails its size or checksum and is refused, never half-loaded.
 
 #include <cstdint>
+#include <functional>
 #include <istream>
 #include <ostream>
 #include <stdexcept>
@@ -65,7 +66,10 @@ class BinaryReader {
 // Puts the finished file tmp in path's place so that a power cut leaves one or the other whole: fsync, rename,
 // fsync of the directory. A failed fsync removes tmp and throws, naming path, leaving path as it was.
 void replace_file(const std::string& tmp, const std::string& path);
-// Writes magic/version/payload as one frame to path, atomically (tmp file + replace_file).
+// Writes what `write` puts into the stream to path, atomically: beside it, then replace_file. Throws naming path
+// when the write fails (a full disk), leaving path as it was.
+void write_file_whole(const std::string& path, const std::function<void(std::ostream&)>& write);
+// Writes magic/version/payload as one frame to path, atomically (write_file_whole).
 void write_framed_file(const std::string& path, std::string_view magic, uint32_t version, std::string_view payload);
 // Reads and checks a frame; returns the payload. Throws std::runtime_error naming the path and the problem
 // (missing, wrong magic, unsupported version, truncated, checksum mismatch).

@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <filesystem>
-#include <fstream>
 #include <vector>
 
 #include "common/binary_io.h"
@@ -83,14 +82,9 @@ void write_config(const RunDir& run, CLI::App& app) {
   }
   // Put in place whole: the other processes of a distributed run read it (--resume) while es-learner writes it,
   // and a half-written one would give them the defaults.
-  const std::string path = run.file("config.toml"), tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
+  write_file_whole(run.file("config.toml"), [&](std::ostream& out) {
     out << app.config_to_str(/*default_also=*/true, /*write_description=*/false);
-    out.flush();
-    if (!out) throw std::runtime_error(path + ": cannot write " + tmp);
-  }
-  replace_file(tmp, path);
+  });
 }
 
 const std::atomic<bool>& stop_on_signals() {
