@@ -60,4 +60,10 @@ std::shared_ptr<spdlog::logger> make_run_logger(const RunDir& run, const std::st
   return logger;
 }
 
+void log_run_error(const spdlog::logger& log, const std::string& what) {
+  const auto& file = log.sinks().back();  // make_run_logger's second sink
+  file->log(spdlog::details::log_msg(log.name(), spdlog::level::err, what));
+  file->flush();
+}
+
 }  // namespace es

@@ -36,5 +36,8 @@ std::shared_ptr<const int> lock_for_this_process(const std::filesystem::path& fi
 
 // A logger writing to the terminal (info and up) and to <run>/log.txt (everything).
 std::shared_ptr<spdlog::logger> make_run_logger(const RunDir& run, const std::string& name);
+// Writes the error that ends a run to log.txt alone (the program says it on stderr in its own words), so the
+// run's log tells why it ended. `log` is one make_run_logger made.
+void log_run_error(const spdlog::logger& log, const std::string& what);
 
 }  // namespace es

@@ -6,6 +6,7 @@ add_library(es_learner STATIC
   command_line.cc
   conservative_penalty.cc
   critic_ensemble.cc
+  divergence.cc
   es_target.cc
   evaluator.cc
   offline_trainer.cc

@@ -3,6 +3,7 @@
 #include <stdexcept>
 
 #include "common/rng.h"
+#include "learner/divergence.h"
 
 namespace es {
 
@@ -44,7 +45,7 @@ float mbpo_target_entropy(const std::string& env_id, int act_dim) {
 
 Policy make_policy(const Agent& agent, const ActionBox& box) {
   Policy policy(agent.policy_spec(), box);
-  const auto params = agent.policy_params();
+  const auto params = finite_policy_params(agent);
   policy.set_params({params.data(), static_cast<size_t>(params.size())});
   return policy;
 }

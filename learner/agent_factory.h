@@ -10,6 +10,7 @@
 namespace es {
 
 std::unique_ptr<Agent> make_agent(const TrainConfig& config, int obs_dim, const ActionBox& box);
+// The acting policy of the agent; throws TrainingDiverged (learner/divergence.h) when its weights are not finite.
 Policy make_policy(const Agent& agent, const ActionBox& box);
 // REDQ's default target entropy for a task (MBPO's table: Hopper −1, HalfCheetah −3, Walker2d −3, Ant −4,
 // Humanoid −2), −act_dim for any other.

@@ -25,6 +25,7 @@ void AsyncEvaluator::submit(std::span<const float> params, int64_t env_steps, in
 
 std::optional<EvalDone> AsyncEvaluator::poll() {
   std::lock_guard lock(mutex_);
+  if (error_) std::rethrow_exception(error_);
   if (done_.empty()) return std::nullopt;
   EvalDone d = done_.front();
   done_.pop_front();
@@ -33,7 +34,8 @@ std::optional<EvalDone> AsyncEvaluator::poll() {
 
 std::vector<EvalDone> AsyncEvaluator::finish() {
   std::unique_lock lock(mutex_);
-  idle_.wait(lock, [&] { return !waiting_ && !running_; });
+  idle_.wait(lock, [&] { return error_ || (!waiting_ && !running_); });
+  if (error_) std::rethrow_exception(error_);
   std::vector<EvalDone> all(done_.begin(), done_.end());
   done_.clear();
   return all;
@@ -53,11 +55,22 @@ void AsyncEvaluator::run() {
     waiting_.reset();
     running_ = true;
     lock.unlock();
-    policy_.set_params(request.params);
-    const EvalResult result = evaluate(*env_, policy_, episodes_, seed_);
+    std::optional<EvalResult> result;
+    std::exception_ptr error;
+    try {
+      policy_.set_params(request.params);
+      result = evaluate(*env_, policy_, episodes_, seed_);
+    } catch (...) {
+      error = std::current_exception();  // an exception leaving this thread would end the process unexplained
+    }
     lock.lock();
     running_ = false;
-    done_.push_back({result, request.env_steps, request.updates});
+    if (error) {
+      error_ = error;
+      idle_.notify_all();
+      return;
+    }
+    done_.push_back({*result, request.env_steps, request.updates});
     idle_.notify_all();
   }
 }

@@ -3,11 +3,13 @@
 // of the acting weights, and finished results are collected on the learner's thread with poll(), so eval.csv is
 // written by one thread only. The thread owns its env and Policy; each evaluation is the paper's protocol
 // (evaluator.h). At most one evaluation waits while another runs: a newer request replaces a waiting one, so a
-// slow evaluation cannot pile up work behind the training it follows.
+// slow evaluation cannot pile up work behind the training it follows. An evaluation that throws (the env refusing
+// an action, say) is rethrown on the learner's thread by the next poll() or finish(), and nothing runs after it.
 
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
+#include <exception>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -34,7 +36,7 @@ class AsyncEvaluator {
   ~AsyncEvaluator();
 
   void submit(std::span<const float> params, int64_t env_steps, int64_t updates);
-  // A finished evaluation, oldest first; never blocks.
+  // A finished evaluation, oldest first; never blocks. Throws what an evaluation threw.
   std::optional<EvalDone> poll();
   // Waits until nothing is waiting or running, then returns what poll() would have, in order.
   std::vector<EvalDone> finish();
@@ -60,6 +62,7 @@ class AsyncEvaluator {
   bool quit_ = false;
   int64_t skipped_ = 0;
   std::deque<EvalDone> done_;
+  std::exception_ptr error_;  // what an evaluation threw; the thread stops taking requests after it
   std::thread thread_;  // last: started once everything it uses exists
 };
 

@@ -7,6 +7,7 @@
 #include "common/progress.h"
 #include "learner/agent_factory.h"
 #include "learner/checkpoint.h"
+#include "learner/divergence.h"
 
 namespace es {
 namespace {
@@ -71,7 +72,7 @@ void DistributedLearner::count_env_steps() {
 void DistributedLearner::publish() {
   const auto version = static_cast<uint64_t>(agent_->updates()) + 1;
   if (version <= publisher_->version()) return;
-  const auto p = agent_->policy_params();
+  const auto p = finite_policy_params(*agent_);
   publisher_->publish(version, agent_->updates(), {p.data(), static_cast<size_t>(p.size())});
 }
 
@@ -89,7 +90,7 @@ void DistributedLearner::evaluate_if_due() {
   while (auto d = evaluator_->poll()) done.push_back(*d);
   record_evals(std::move(done));
   if (env_steps_ < next_eval_) return;
-  const auto p = agent_->policy_params();
+  const auto p = finite_policy_params(*agent_);
   evaluator_->submit({p.data(), static_cast<size_t>(p.size())}, env_steps_, agent_->updates());
   next_eval_ = next_multiple(env_steps_, config_.eval_every);
 }
@@ -168,13 +169,14 @@ void DistributedLearner::save_checkpoint() {
   // An evaluation still running would die with a killed learner, and a resumed one would not run it again (its step
   // is not past the checkpoint's): its row is written first, so the rows up to a checkpoint are all there.
   record_evals(evaluator_->finish());
+  const Policy policy = make_policy(*agent_, box_);  // first: it refuses a diverged agent before anything is written
   write_checkpoint(run_.checkpoint("latest.ckpt"), kCheckpoint, config_, metrics_->wall_s(), [&](BinaryWriter& w) {
     agent_->save(w);
     w.pod<int64_t>(env_steps_);
     w.pod<uint64_t>(last_inserted_);
     metrics_->window().save(w);
   });
-  write_policy_file(run_.checkpoint("policy.bin"), config_.env, make_policy(*agent_, box_));
+  write_policy_file(run_.checkpoint("policy.bin"), config_.env, policy);
   log_->debug("checkpoint written at {} fleet env steps", env_steps_);
   log_->flush();  // the log's last checkpoint line must survive a crash, as the checkpoint does
 }

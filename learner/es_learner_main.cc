@@ -31,9 +31,10 @@ int main(int argc, char** argv) {
   es::add_train_flags(app, config);
   add_fleet_flags(app, fleet);
   if (const auto exit_code = es::parse_command_line(app, config, argc, argv, "es-learner")) return *exit_code;
+  std::shared_ptr<spdlog::logger> log;
   try {
     es::RunDir run(config.run_dir, !config.resume.empty());
-    auto log = es::make_run_logger(run, "es-learner");
+    log = es::make_run_logger(run, "es-learner");
     es::DistributedLearner learner(config, fleet, run, log);
     es::write_config(run, app);  // once the run is accepted: a refused --resume leaves it as it was
     const std::atomic<bool>& stop = es::stop_on_signals();
@@ -41,6 +42,7 @@ int main(int argc, char** argv) {
     return stop.load() ? 130 : 0;
   } catch (const std::exception& e) {
     es::print_error("es-learner", e.what());
+    if (log) es::log_run_error(*log, e.what());
     return 1;
   }
 }

@@ -11,9 +11,10 @@ int main(int argc, char** argv) {
   CLI::App app{"es-train: train an agent with Ensemble-Std critics in a single, deterministic process"};
   es::add_train_flags(app, config);
   if (const auto exit_code = es::parse_command_line(app, config, argc, argv, "es-train")) return *exit_code;
+  std::shared_ptr<spdlog::logger> log;
   try {
     es::RunDir run(config.run_dir, !config.resume.empty());
-    auto log = es::make_run_logger(run, "es-train");
+    log = es::make_run_logger(run, "es-train");
     // config.toml is written once the trainer has accepted the run (a resume's checkpoint included): a refused
     // --resume with other flags must leave the run as it was.
     const auto train = [&](auto&& trainer) {
@@ -26,6 +27,7 @@ int main(int argc, char** argv) {
     return train(es::OfflineTrainer(config, run, log));
   } catch (const std::exception& e) {
     es::print_error("es-train", e.what());
+    if (log) es::log_run_error(*log, e.what());
     return 1;
   }
 }

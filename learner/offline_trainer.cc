@@ -132,6 +132,7 @@ void OfflineTrainer::run(const std::atomic<bool>& stop) {
 // The offline checkpoint's parts: agent | sampler | the dataset's identity | train.csv window. The dataset itself
 // is read again on resume (it is the input, not state), and must be the one trained on.
 void OfflineTrainer::save_checkpoint() {
+  const Policy policy = this->policy();  // first: it refuses a diverged agent before anything is written
   write_checkpoint(run_.checkpoint("latest.ckpt"), kCheckpoint, config_, metrics_->wall_s(), [&](BinaryWriter& w) {
     agent_->save(w);
     sampler_.save(w);
@@ -139,7 +140,7 @@ void OfflineTrainer::save_checkpoint() {
     w.pod<uint32_t>(data_.crc);
     metrics_->window().save(w);
   });
-  write_policy_file(run_.checkpoint("policy.bin"), config_.env, policy());
+  write_policy_file(run_.checkpoint("policy.bin"), config_.env, policy);
   checkpointed_at_ = agent_->updates();
   log_->debug("checkpoint written at {} updates", checkpointed_at_);
   log_->flush();

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "learner/divergence.h"
+
 namespace es {
 
 namespace {
@@ -65,6 +67,7 @@ void TrainMetrics::timed_update(Agent& agent, const TransitionBatch& batch, int6
   const auto t0 = std::chrono::steady_clock::now();
   const UpdateStats stats = agent.update(batch);
   const double update_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  check_update_finite(stats, agent.updates());
   add_update(stats, update_s, env_steps, agent.updates(), log_every);
 }
 

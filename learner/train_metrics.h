@@ -44,7 +44,8 @@ class TrainMetrics {
   // Accumulates one update; writes a row when the window holds log_every updates.
   // update_s: the wall time of the update alone, so update cost is visible apart from env stepping.
   void add_update(const UpdateStats& stats, double update_s, int64_t env_steps, int64_t updates, int64_t log_every);
-  // agent.update(batch), timed on its own, then add_update: one training step of any mode.
+  // agent.update(batch), timed on its own, then add_update: one training step of any mode. Throws
+  // TrainingDiverged (learner/divergence.h) on an update whose figures are not finite.
   void timed_update(Agent& agent, const TransitionBatch& batch, int64_t env_steps, int64_t log_every);
   void add_eval(const EvalResult& result, int64_t env_steps, int64_t updates);
 

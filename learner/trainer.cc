@@ -7,6 +7,7 @@
 #include "common/progress.h"
 #include "learner/agent_factory.h"
 #include "learner/checkpoint.h"
+#include "learner/divergence.h"
 
 namespace es {
 namespace {
@@ -24,7 +25,7 @@ class Trainer::AgentPolicySource final : public PolicySource {
   std::optional<uint64_t> latest(uint64_t have_version, std::vector<float>* params) override {
     const auto version = static_cast<uint64_t>(agent_.updates()) + 1;
     if (version <= have_version) return std::nullopt;
-    const auto p = agent_.policy_params();
+    const auto p = finite_policy_params(agent_);
     params->assign(p.data(), p.data() + p.size());
     return version;
   }
@@ -113,13 +114,14 @@ void Trainer::save_replay() {
 // es-train's checkpoint parts: agent | replay | actor (counters, Rng, episodes in progress) | train.csv window.
 // Everything the loop carries from one step to the next, so a resumed run continues as if never stopped.
 void Trainer::save_checkpoint() {
+  const Policy policy = make_policy(*agent_, box_);  // first: it refuses a diverged agent before anything is written
   write_checkpoint(run_.checkpoint("latest.ckpt"), kCheckpoint, config_, metrics_->wall_s(), [&](BinaryWriter& w) {
     agent_->save(w);
     replay_.save(w);
     actor_->save(w);
     metrics_->window().save(w);
   });
-  write_policy_file(run_.checkpoint("policy.bin"), config_.env, make_policy(*agent_, box_));
+  write_policy_file(run_.checkpoint("policy.bin"), config_.env, policy);
   checkpointed_at_ = actor_->steps();
   log_->debug("checkpoint written at {} steps", checkpointed_at_);
   log_->flush();  // the log's last checkpoint line must survive a crash, as the checkpoint does

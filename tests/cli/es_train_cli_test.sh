@@ -103,6 +103,23 @@ else
   fail_check "resuming a run killed before its first checkpoint failed: $(tail -n 1 "$tmp/out")"
 fi
 
+# A run whose training diverges (learning rates far too high) ends with the reason, in log.txt too, before anything
+# acts on or writes the diverged state: its last checkpoint, resumed with sane rates, trains on.
+dir=$tmp/diverged
+reckless=(--steps 3000 --start-steps 1000 --checkpoint-every 1000 --eval-every 1000 --eval-episodes 1 --threads 1)
+timeout 60 "$program" "${reckless[@]}" --run-dir "$dir" --critic-lr 10000 --actor-lr 10000 >"$tmp/out" 2>&1
+rc=$?
+if [ $rc -ne 1 ] || ! grep -q "^es-train: error: training diverged at update [0-9]*: " "$tmp/out"; then
+  fail_check "a diverging es-train exited with status $rc: $(tail -n 1 "$tmp/out")"
+elif ! grep -q "\[error\] training diverged at update" "$dir/log.txt"; then
+  fail_check "log.txt does not say why the diverged run ended"
+elif ! timeout 60 "$program" --resume "$dir" --steps 1500 --critic-lr 3e-4 --actor-lr 3e-4 >"$tmp/out" 2>&1 ||
+  ! grep -q "resumed from .* at 1000 steps" "$tmp/out"; then
+  fail_check "the diverged run did not resume from its checkpoint: $(tail -n 1 "$tmp/out")"
+else
+  echo "ok: $(grep -o 'training diverged at update [0-9]*: [a-z_ 0-9]* is [-a-z]*' "$dir/log.txt"), resumed from 1000 steps"
+fi
+
 # Runs a short es-train into $tmp/NAME and checks that its config.toml holds each KEY line (a grep -x pattern).
 # Usage: expect_config NAME "KEY ..." <es-train flags>
 expect_config() {

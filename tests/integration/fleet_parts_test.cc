@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include "learner/async_evaluator.h"
 #include "learner/fleet_metrics.h"
@@ -119,6 +120,24 @@ TEST(AsyncEvaluator, GivesWhatASynchronousEvaluationGivesAndKeepsOnlyTheNewestWa
     EXPECT_EQ(d.result.length_mean, expected.length_mean);
   }
   EXPECT_FALSE(evaluator.poll());
+}
+
+TEST(AsyncEvaluator, RethrowsWhatAnEvaluationThrewOnTheLearnersThread) {
+  auto env = env::make_env("Hopper-v2");
+  const ActionBox box(env->spec().action_low, env->spec().action_high);
+  const nn::MlpSpec spec = deterministic_policy_spec(env->spec().obs_dim, env->spec().act_dim, {8});
+  std::vector<float> params(static_cast<size_t>(nn::parameter_count(spec)), 0.01f);
+  params.back() = std::numeric_limits<float>::quiet_NaN();  // an output bias: the env refuses the action
+
+  AsyncEvaluator evaluator(std::move(env), Policy(spec, box), 2, 100);
+  evaluator.submit(params, 1000, 10);
+  try {
+    evaluator.finish();
+    FAIL() << "finish() returned";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("is not finite"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(evaluator.poll(), std::invalid_argument) << "the error stays: nothing runs after it";
 }
 
 }  // namespace

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # (d) Kill es-learner (SIGKILL: no last checkpoint) some rows after a checkpoint, and start it again with --resume
 # while the replay and the actors carry on: it continues from the checkpoint, its metrics files first drop the
-# rows the dead learner wrote past it (env_steps never steps back down a file), and it trains on.
+# rows the dead learner wrote past it (env_steps never steps back down a file), and it trains on. Then a resume
+# that diverges stops without writing its checkpoint.
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 base=$(free_base_port 3) || fail "no free ports for this scenario"
@@ -35,7 +36,7 @@ for i in 0 1; do
     --replay-timeout 1 --status-every 0.5
 done
 # The actors paused, the fleet's env steps stand still, so no checkpoint can come between the check and the kill.
-for try in $(seq 20); do
+for _ in $(seq 20); do
   wait_until 120 "a checkpoint with train.csv rows past it" rows_past_checkpoint
   for i in 0 1; do kill -STOP "${pid_of[actor-$i]}"; done
   sleep 0.5
@@ -71,7 +72,22 @@ for f in train.csv eval.csv fleet.csv; do
 done
 ok "train.csv, eval.csv and fleet.csv keep their env_steps in order: $before -> $(updates) updates"
 
-for p in actor-0 actor-1 replay learner-again; do kill -TERM "${pid_of[$p]}"; done
+kill -TERM "${pid_of[learner-again]}"
 finish learner-again 60
 [ "$exit_status" = 130 ] || fail "the resumed learner did not stop cleanly on SIGTERM (status $exit_status)"
+
+# A resume whose training diverges (learning rates far too high) stops with the reason, in its log too, and writes
+# no checkpoint, so the last finite one stays to resume from; the replay and the actors carry on.
+cp "$run/checkpoints/latest.ckpt" "$tmp/ckpt.before"
+spawn diverged "$learner_bin" --resume "$run" "${learner_flags[@]}" --critic-lr 10000 --actor-lr 10000
+finish diverged 60
+[ "$exit_status" = 1 ] || fail "the diverging learner exited with status $exit_status"
+grep -q "es-learner: error: training diverged at update [0-9]*: " "$tmp/diverged.log" ||
+  fail "the diverging learner did not say it diverged: $(tail -n 1 "$tmp/diverged.log")"
+grep -q "\[error\] training diverged at update" "$run/log.txt" || fail "log.txt does not say why the learner ended"
+cmp -s "$run/checkpoints/latest.ckpt" "$tmp/ckpt.before" || fail "the diverging learner wrote a checkpoint"
+for p in actor-0 actor-1 replay; do alive "$p" || fail "$p ended with the diverging learner"; done
+ok "$(grep -o 'training diverged at update [0-9]*: [a-z_ 0-9]* is [-a-z]*' "$tmp/diverged.log")"
+
+for p in actor-0 actor-1 replay; do kill -TERM "${pid_of[$p]}"; done
 echo "PASS"
