@@ -29,6 +29,7 @@ find_package(mujoco REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)
 find_package(cppzmq REQUIRED)
 
 # Where es-* binaries look for MJCF models unless --model-dir or ES_MODEL_DIR says otherwise.

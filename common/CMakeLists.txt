@@ -8,7 +8,7 @@ add_library(es_common STATIC
   transition.cc
 )
 target_include_directories(es_common PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(es_common PUBLIC Eigen3::Eigen spdlog::spdlog)
+target_link_libraries(es_common PUBLIC Eigen3::Eigen spdlog::spdlog PRIVATE ZLIB::ZLIB)
 
 add_subdirectory(nn)
 add_subdirectory(env)

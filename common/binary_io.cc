@@ -2,28 +2,90 @@
 
 #include <fcntl.h>
 #include <unistd.h>
+#include <zlib.h>
 
-#include <array>
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 
 namespace es {
 namespace {
 
 constexpr size_t kMagicSize = 8;
 
-std::array<uint32_t, 256> make_crc_table() {
-  std::array<uint32_t, 256> table{};
-  for (uint32_t i = 0; i < 256; ++i) {
-    uint32_t c = i;
-    for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-    table[i] = c;
+// Passes writes on to another buffer, counting them and taking their CRC.
+class ChecksummingOutBuf : public std::streambuf {
+ public:
+  explicit ChecksummingOutBuf(std::streambuf* to) : to_(to) {}
+  uint64_t size() const { return size_; }
+  uint32_t crc() const { return crc_; }
+
+ protected:
+  std::streamsize xsputn(const char* data, std::streamsize n) override {
+    const std::streamsize put = to_->sputn(data, n);
+    crc_ = crc32(data, static_cast<size_t>(put), crc_);
+    size_ += static_cast<uint64_t>(put);
+    return put;
   }
-  return table;
-}
+  int_type overflow(int_type c) override {
+    if (traits_type::eq_int_type(c, traits_type::eof())) return traits_type::not_eof(c);
+    const char ch = traits_type::to_char_type(c);
+    return xsputn(&ch, 1) == 1 ? c : traits_type::eof();
+  }
+
+ private:
+  std::streambuf* to_;
+  uint64_t size_ = 0;
+  uint32_t crc_ = 0;
+};
+
+// Reads at most `limit` bytes of another buffer, taking their CRC. Large reads go straight into the reader's
+// memory; only small ones pass through a buffer of its own.
+class ChecksummingInBuf : public std::streambuf {
+ public:
+  ChecksummingInBuf(std::streambuf* from, uint64_t limit) : from_(from), unread_(limit) {}
+  uint32_t crc() const { return crc_; }
+  // Bytes of the limit not yet read by the reader.
+  uint64_t left() const { return unread_ + static_cast<uint64_t>(egptr() - gptr()); }
+  // Reads the rest (for its CRC); left() is then 0 unless the file ended first.
+  void drain() {
+    setg(buffer_, buffer_, buffer_);
+    while (unread_ > 0 && fill() > 0) setg(buffer_, buffer_, buffer_);
+  }
+
+ protected:
+  int_type underflow() override {
+    if (gptr() < egptr()) return traits_type::to_int_type(*gptr());
+    return fill() > 0 ? traits_type::to_int_type(*gptr()) : traits_type::eof();
+  }
+  std::streamsize xsgetn(char* data, std::streamsize n) override {
+    const std::streamsize buffered = std::min<std::streamsize>(n, egptr() - gptr());
+    std::memcpy(data, gptr(), static_cast<size_t>(buffered));
+    gbump(static_cast<int>(buffered));
+    const auto wanted = static_cast<std::streamsize>(std::min<uint64_t>(static_cast<uint64_t>(n - buffered), unread_));
+    const std::streamsize direct = wanted > 0 ? from_->sgetn(data + buffered, wanted) : 0;
+    crc_ = crc32(data + buffered, static_cast<size_t>(direct), crc_);
+    unread_ -= static_cast<uint64_t>(direct);
+    return buffered + direct;
+  }
+
+ private:
+  std::streamsize fill() {
+    const auto want = static_cast<std::streamsize>(std::min<uint64_t>(sizeof buffer_, unread_));
+    const std::streamsize got = want > 0 ? from_->sgetn(buffer_, want) : 0;
+    crc_ = crc32(buffer_, static_cast<size_t>(got), crc_);
+    unread_ -= static_cast<uint64_t>(got);
+    setg(buffer_, buffer_, buffer_ + got);
+    return got;
+  }
+
+  std::streambuf* from_;
+  uint64_t unread_;  // bytes of the limit not yet taken from `from_`
+  uint32_t crc_ = 0;
+  char buffer_[1 << 16];
+};
 
 std::string padded_magic(std::string_view magic) {
   if (magic.size() > kMagicSize) throw std::logic_error("frame magic longer than 8 bytes");
@@ -35,11 +97,10 @@ std::string padded_magic(std::string_view magic) {
 }  // namespace
 
 uint32_t crc32(const void* data, size_t size, uint32_t seed) {
-  static const std::array<uint32_t, 256> table = make_crc_table();
-  uint32_t c = ~seed;
-  const auto* p = static_cast<const unsigned char*>(data);
-  for (size_t i = 0; i < size; ++i) c = table[(c ^ p[i]) & 0xFFu] ^ (c >> 8);
-  return ~c;
+  // zlib's, for its speed (several bytes a step, about 7x a byte-wise table here): a snapshot of a full Humanoid
+  // replay is 3 GB.
+  if (size == 0) return seed;  // zlib answers a null pointer (an empty vector's) with its initial value, 0
+  return static_cast<uint32_t>(::crc32_z(seed, static_cast<const Bytef*>(data), size));
 }
 
 std::string BinaryReader::string(const char* what, size_t max_size) {
@@ -62,14 +123,26 @@ void write_file_whole(const std::string& path, const std::function<void(std::ost
   replace_file(tmp, path);
 }
 
-void write_framed_file(const std::string& path, std::string_view magic, uint32_t version, std::string_view payload) {
+void write_framed_file(const std::string& path, std::string_view magic, uint32_t version,
+                       const std::function<void(BinaryWriter&)>& write_payload) {
   write_file_whole(path, [&](std::ostream& out) {
-    BinaryWriter w(out);
-    w.bytes(padded_magic(magic).data(), kMagicSize);
-    w.pod<uint32_t>(version);
-    w.pod<uint64_t>(payload.size());
-    w.pod<uint32_t>(crc32(payload.data(), payload.size()));
-    w.bytes(payload.data(), payload.size());
+    BinaryWriter header(out);
+    header.bytes(padded_magic(magic).data(), kMagicSize);
+    header.pod<uint32_t>(version);
+    const std::streampos size_at = out.tellp();
+    header.pod<uint64_t>(0);  // size and CRC, filled in once the payload is through
+    header.pod<uint32_t>(0);
+    ChecksummingOutBuf counted(out.rdbuf());
+    std::ostream payload(&counted);
+    BinaryWriter w(payload);
+    write_payload(w);
+    if (!payload) {
+      out.setstate(std::ios::badbit);  // write_file_whole says the write failed
+      return;
+    }
+    out.seekp(size_at);
+    header.pod<uint64_t>(counted.size());
+    header.pod<uint32_t>(counted.crc());
   });
 }
 
@@ -96,35 +169,40 @@ void replace_file(const std::string& tmp, const std::string& path) {
   }
 }
 
-std::string read_framed_file(const std::string& path, std::string_view magic, uint32_t version) {
-  uint32_t found = 0;
-  return read_framed_file(path, magic, version, version, &found);
-}
-
-std::string read_framed_file(const std::string& path, std::string_view magic, uint32_t oldest, uint32_t newest,
-                             uint32_t* found) {
+void read_framed_file(const std::string& path, std::string_view magic, uint32_t oldest, uint32_t newest,
+                      const std::function<void(BinaryReader&, uint32_t version)>& read_payload) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path + ": cannot open: " + std::strerror(errno));
-  BinaryReader r(in, path);
+  BinaryReader header(in, path);
   std::string got_magic(kMagicSize, '\0');
-  r.bytes(got_magic.data(), kMagicSize, "magic");
-  if (got_magic != padded_magic(magic))
-    r.fail("not a " + std::string(magic) + " file (wrong magic bytes)");
-  const auto got_version = r.pod<uint32_t>("format version");
+  header.bytes(got_magic.data(), kMagicSize, "magic");
+  if (got_magic != padded_magic(magic)) header.fail("not a " + std::string(magic) + " file (wrong magic bytes)");
+  const auto got_version = header.pod<uint32_t>("format version");
   if (got_version < oldest || got_version > newest)
-    r.fail("format version " + std::to_string(got_version) + ", this build reads version " +
-           (oldest == newest ? std::to_string(newest) : std::to_string(oldest) + " to " + std::to_string(newest)));
-  *found = got_version;
-  const auto size = r.pod<uint64_t>("payload size");
-  const auto crc = r.pod<uint32_t>("checksum");
+    header.fail("format version " + std::to_string(got_version) + ", this build reads version " +
+                (oldest == newest ? std::to_string(newest) : std::to_string(oldest) + " to " + std::to_string(newest)));
+  const auto size = header.pod<uint64_t>("payload size");
+  const auto crc = header.pod<uint32_t>("checksum");
   const auto file_size = std::filesystem::file_size(path);
   if (size > file_size)
-    r.fail("truncated: header promises " + std::to_string(size) + " payload bytes, file has " +
-           std::to_string(file_size));
-  std::string payload(size, '\0');
-  r.bytes(payload.data(), size, "payload");
-  if (crc32(payload.data(), payload.size()) != crc) r.fail("checksum mismatch: the file is corrupt");
-  return payload;
+    header.fail("truncated: header promises " + std::to_string(size) + " payload bytes, file has " +
+                std::to_string(file_size));
+  ChecksummingInBuf limited(in.rdbuf(), size);
+  std::istream payload(&limited);
+  BinaryReader r(payload, path);
+  const auto corrupt = [&] {
+    limited.drain();
+    return limited.left() == 0 && limited.crc() != crc;
+  };
+  try {
+    read_payload(r, got_version);
+  } catch (const std::exception&) {
+    if (corrupt()) header.fail("checksum mismatch: the file is corrupt");
+    throw;
+  }
+  const uint64_t left = limited.left();
+  if (corrupt()) header.fail("checksum mismatch: the file is corrupt");
+  if (left > 0) header.fail(std::to_string(left) + " bytes left over after the payload");
 }
 
 }  // namespace es

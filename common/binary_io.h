@@ -2,7 +2,8 @@
 // Little-endian binary helpers and the one on-disk frame every es-rl file uses (checkpoints, replay snapshots):
 //   magic (8 bytes) | format version (u32) | payload size (u64) | payload CRC32 (u32) | payload
 // A frame is written to a temporary file, flushed and renamed, so a reader sees either the old file or the whole
-// new one; a torn or corrupted file fails its size or checksum and is refused, never half-loaded.
+// new one; a torn or corrupted file fails its size or checksum and is refused. Payloads stream between the file
+// and their owners (a full Humanoid replay is 3 GB): neither side holds a copy of one in memory.
 
 #include <cstdint>
 #include <functional>
@@ -15,6 +16,7 @@
 
 namespace es {
 
+// CRC-32 as zlib computes it (the IEEE polynomial); seed: the CRC of the bytes before these, to continue it.
 uint32_t crc32(const void* data, size_t size, uint32_t seed = 0);
 
 class BinaryWriter {
@@ -69,13 +71,17 @@ void replace_file(const std::string& tmp, const std::string& path);
 // Writes what `write` puts into the stream to path, atomically: beside it, then replace_file. Throws naming path
 // when the write fails (a full disk), leaving path as it was.
 void write_file_whole(const std::string& path, const std::function<void(std::ostream&)>& write);
-// Writes magic/version/payload as one frame to path, atomically (write_file_whole).
-void write_framed_file(const std::string& path, std::string_view magic, uint32_t version, std::string_view payload);
-// Reads and checks a frame; returns the payload. Throws std::runtime_error naming the path and the problem
-// (missing, wrong magic, unsupported version, truncated, checksum mismatch).
-std::string read_framed_file(const std::string& path, std::string_view magic, uint32_t version);
-// The same for a reader of versions oldest … newest: *found is the file's.
-std::string read_framed_file(const std::string& path, std::string_view magic, uint32_t oldest, uint32_t newest,
-                             uint32_t* found);
+// Writes one frame to path, atomically (write_file_whole): what write_payload puts through its writer goes to the
+// file as it comes, its CRC taken on the way, and the header's size and CRC are filled in after it.
+void write_framed_file(const std::string& path, std::string_view magic, uint32_t version,
+                       const std::function<void(BinaryWriter&)>& write_payload);
+// Reads a frame of format versions oldest … newest: read_payload reads the payload, as it comes from the file,
+// through a reader named after path, and is given the file's version; it must read the payload to its end. Throws
+// std::runtime_error naming the path and the problem: missing, wrong magic, unsupported version, truncated, bytes
+// left over, checksum mismatch. A payload that fails its checksum is refused as corrupt even where read_payload
+// threw first (what it read was not what was written), so a caller builds its state aside and keeps it only once
+// this returns.
+void read_framed_file(const std::string& path, std::string_view magic, uint32_t oldest, uint32_t newest,
+                      const std::function<void(BinaryReader&, uint32_t version)>& read_payload);
 
 }  // namespace es

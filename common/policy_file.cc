@@ -1,6 +1,6 @@
 #include "common/policy_file.h"
 
-#include <sstream>
+#include <optional>
 #include <vector>
 
 #include "common/binary_io.h"
@@ -19,30 +19,7 @@ Vector floats(BinaryReader& r, size_t n, const char* what) {
   return v;
 }
 
-}  // namespace
-
-void write_policy_file(const std::string& path, const std::string& env_id, const Policy& policy) {
-  std::ostringstream payload;
-  BinaryWriter w(payload);
-  w.string(env_id);
-  const std::vector<int> widths = layer_widths(policy.spec());
-  w.pod<uint32_t>(static_cast<uint32_t>(widths.size()));
-  for (int width : widths) w.pod<int32_t>(width);
-  const ActionBox& box = policy.box();
-  w.pod<uint32_t>(static_cast<uint32_t>(box.dim()));
-  for (const Vector* bound : {&box.low, &box.high})
-    for (float b : *bound) w.pod<double>(b);
-  w.pod<uint32_t>(static_cast<uint32_t>(policy.input_mean().size()));
-  floats(w, policy.input_mean());
-  floats(w, policy.input_scale());
-  w.pod<uint64_t>(static_cast<uint64_t>(policy.num_params()));
-  floats(w, policy.params());
-  write_framed_file(path, kMagic, kVersion, payload.str());
-}
-
-PolicyFile read_policy_file(const std::string& path) {
-  std::istringstream payload(read_framed_file(path, kMagic, kVersion));
-  BinaryReader r(payload, path);
+PolicyFile read_payload(BinaryReader& r) {
   std::string env_id = r.string("env id");
   const auto layers = r.pod<uint32_t>("layer count");
   if (layers < 2 || layers > 64) r.fail("a policy of " + std::to_string(layers) + " layer widths");
@@ -72,6 +49,32 @@ PolicyFile read_policy_file(const std::string& path) {
   } catch (const std::invalid_argument& e) {
     r.fail(e.what());
   }
+}
+
+}  // namespace
+
+void write_policy_file(const std::string& path, const std::string& env_id, const Policy& policy) {
+  write_framed_file(path, kMagic, kVersion, [&](BinaryWriter& w) {
+    w.string(env_id);
+    const std::vector<int> widths = layer_widths(policy.spec());
+    w.pod<uint32_t>(static_cast<uint32_t>(widths.size()));
+    for (int width : widths) w.pod<int32_t>(width);
+    const ActionBox& box = policy.box();
+    w.pod<uint32_t>(static_cast<uint32_t>(box.dim()));
+    for (const Vector* bound : {&box.low, &box.high})
+      for (float b : *bound) w.pod<double>(b);
+    w.pod<uint32_t>(static_cast<uint32_t>(policy.input_mean().size()));
+    floats(w, policy.input_mean());
+    floats(w, policy.input_scale());
+    w.pod<uint64_t>(static_cast<uint64_t>(policy.num_params()));
+    floats(w, policy.params());
+  });
+}
+
+PolicyFile read_policy_file(const std::string& path) {
+  std::optional<PolicyFile> file;
+  read_framed_file(path, kMagic, kVersion, kVersion, [&](BinaryReader& r, uint32_t) { file = read_payload(r); });
+  return std::move(*file);
 }
 
 }  // namespace es

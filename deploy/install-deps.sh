@@ -10,7 +10,7 @@ packages=(
   libprotobuf-dev protobuf-compiler
   libspdlog-dev libfmt-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libhdf5-dev
+  libhdf5-dev zlib1g-dev
   python3 python3-numpy python3-h5py
 )
 case ${1:-} in

@@ -1,40 +1,40 @@
 #include "learner/checkpoint.h"
 
 #include <filesystem>
-#include <sstream>
 
 namespace es {
 
-void write_checkpoint(const std::string& path, const CheckpointFormat& format, const TrainConfig& config,
-                      double wall_s, const std::function<void(BinaryWriter&)>& write_parts) {
-  std::ostringstream payload;
-  BinaryWriter w(payload);
-  w.string(config.env);
-  w.string(config.algo);
-  w.pod<double>(wall_s);
-  write_parts(w);
-  write_framed_file(path, format.magic, format.version, payload.str());
+void write_checkpoint(const std::string& path, const CheckpointFormat& format, const TrainConfig& config, double wall_s,
+                      const std::function<void(BinaryWriter&)>& write_parts) {
+  write_framed_file(path, format.magic, format.version, [&](BinaryWriter& w) {
+    w.string(config.env);
+    w.string(config.algo);
+    w.pod<double>(wall_s);
+    write_parts(w);
+  });
 }
 
 double read_checkpoint(const std::string& path, const CheckpointFormat& format, const TrainConfig& config,
                        const std::function<void(BinaryReader&, uint32_t version)>& read_parts) {
-  uint32_t version = 0;
-  std::istringstream payload(read_framed_file(path, format.magic, format.oldest, format.version, &version));
-  BinaryReader r(payload, path);
-  const std::string env = r.string("env id");
-  const std::string algo = r.string("algo");
-  if (env != config.env || algo != config.algo)
-    r.fail("checkpoint is " + algo + " on " + env + ", this run is " + config.algo + " on " + config.env);
-  const double wall_s = r.pod<double>("wall time");
-  read_parts(r, version);
+  double wall_s = 0;
+  read_framed_file(path, format.magic, format.oldest, format.version, [&](BinaryReader& r, uint32_t version) {
+    const std::string env = r.string("env id");
+    const std::string algo = r.string("algo");
+    if (env != config.env || algo != config.algo)
+      r.fail("checkpoint is " + algo + " on " + env + ", this run is " + config.algo + " on " + config.env);
+    wall_s = r.pod<double>("wall time");
+    read_parts(r, version);
+  });
   return wall_s;
 }
 
 bool resumes_from_checkpoint(const TrainConfig& config, const std::string& path, spdlog::logger& log) {
   if (config.resume.empty()) return false;
   if (std::filesystem::exists(path)) return true;
-  log.warn("--resume {}: no checkpoint yet ({}): the run died before its first, so it starts again from step 0, "
-           "its CSVs afresh", config.resume, path);
+  log.warn(
+      "--resume {}: no checkpoint yet ({}): the run died before its first, so it starts again from step 0, "
+      "its CSVs afresh",
+      config.resume, path);
   return false;
 }
 

@@ -35,8 +35,8 @@ Eigen::Map<const Vector> finite_policy_params(const Agent& agent) {
   if (std::isfinite((p.array() * 0.0f).sum())) return p;
   Eigen::Index i = 0;
   while (std::isfinite(p[i])) ++i;
-  diverged(agent.updates(), "acting weight " + std::to_string(i) + " of " + std::to_string(p.size()) + " is " +
-                                std::to_string(p[i]));
+  diverged(agent.updates(),
+           "acting weight " + std::to_string(i) + " of " + std::to_string(p.size()) + " is " + std::to_string(p[i]));
 }
 
 }  // namespace es

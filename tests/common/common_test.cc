@@ -2,9 +2,12 @@
 
 #include <cmath>
 #include <csignal>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
+#include <vector>
 
 #include <sys/resource.h>
 #include <unistd.h>
@@ -80,45 +83,117 @@ TEST(Crc32, SeedChainsAcrossPieces) {
   for (size_t split = 0; split <= 43; ++split) {
     EXPECT_EQ(crc32(text + split, 43 - split, crc32(text, split)), 0x414FA339u) << "split at " << split;
   }
+  EXPECT_EQ(crc32(nullptr, 0, 0x414FA339u), 0x414FA339u) << "an empty piece (an empty vector's data) continues it";
+}
+
+// A frame holding one length-prefixed string, and the string read back from one.
+void write_text_frame(const std::string& path, const std::string& text, std::string_view magic = "ESTEST",
+                      uint32_t version = 3) {
+  write_framed_file(path, magic, version, [&](BinaryWriter& w) { w.string(text); });
+}
+std::string read_text_frame(const std::string& path, std::string_view magic = "ESTEST", uint32_t oldest = 3,
+                            uint32_t newest = 3, uint32_t* found = nullptr) {
+  std::string text;
+  read_framed_file(path, magic, oldest, newest, [&](BinaryReader& r, uint32_t version) {
+    text = r.string("text", 1 << 24);
+    if (found) *found = version;
+  });
+  return text;
+}
+
+std::string refusal(const std::function<void()>& read) {
+  try {
+    read();
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return "accepted";
 }
 
 TEST(FramedFile, RoundTripsAndRefusesCorruptTruncatedOrForeignFiles) {
   const std::string path = temp_path("frame.bin");
   const std::string payload = "some payload bytes \x01\x02\x03";
-  write_framed_file(path, "ESTEST", 3, payload);
-  EXPECT_EQ(read_framed_file(path, "ESTEST", 3), payload);
+  write_text_frame(path, payload);
+  EXPECT_EQ(read_text_frame(path), payload);
   EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
+  EXPECT_EQ(std::filesystem::file_size(path), 24 + 8 + payload.size()) << "header, length, text";
 
   auto expect_refused = [&](const std::string& needle, auto&&... args) {
-    try {
-      read_framed_file(path, args...);
-      FAIL() << "accepted; expected '" << needle << "'";
-    } catch (const std::runtime_error& e) {
-      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
-    }
+    const std::string what = refusal([&] { read_text_frame(path, args...); });
+    EXPECT_NE(what.find(path + ": "), std::string::npos) << what;
+    EXPECT_NE(what.find(needle), std::string::npos) << what;
   };
-  expect_refused("wrong magic", "OTHER", 3u);
-  expect_refused("format version 3", "ESTEST", 4u);
+  expect_refused("wrong magic", "OTHER");
+  expect_refused("format version 3", "ESTEST", 4u, 4u);
   uint32_t found = 0;
-  EXPECT_EQ(read_framed_file(path, "ESTEST", 2, 4, &found), payload) << "a reader of versions 2 to 4";
+  EXPECT_EQ(read_text_frame(path, "ESTEST", 2, 4, &found), payload) << "a reader of versions 2 to 4";
   EXPECT_EQ(found, 3u);
-  uint32_t unused = 0;
-  expect_refused("format version 3, this build reads version 4 to 5", "ESTEST", 4u, 5u, &unused);
+  expect_refused("format version 3, this build reads version 4 to 5", "ESTEST", 4u, 5u);
   {
     std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
     f.seekp(-3, std::ios::end);
     f.put('X');
   }
-  expect_refused("checksum", "ESTEST", 3u);
+  expect_refused("checksum", "ESTEST");
   std::filesystem::resize_file(path, std::filesystem::file_size(path) - 5);
-  expect_refused("truncated", "ESTEST", 3u);
+  expect_refused("truncated", "ESTEST");
   std::filesystem::remove(path);
-  expect_refused("cannot open", "ESTEST", 3u);
+  expect_refused("cannot open", "ESTEST");
+}
+
+// Where a corrupt payload makes its reader fail first (a length gone huge), the file is still called corrupt:
+// the reader's complaint is about bytes that were never written.
+TEST(FramedFile, ACorruptPayloadIsRefusedAsCorruptWhateverItsReaderSaid) {
+  const std::string path = temp_path("corrupt-length.bin");
+  write_text_frame(path, "twelve bytes");
+  {
+    std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(24 + 7);  // the top byte of the string's u64 length
+    f.put('\x7f');
+  }
+  const std::string what = refusal([&] { read_text_frame(path); });
+  EXPECT_NE(what.find("checksum mismatch"), std::string::npos) << what;
+}
+
+TEST(FramedFile, APayloadNotReadToItsEndIsRefused) {
+  const std::string path = temp_path("left-over.bin");
+  write_framed_file(path, "ESTEST", 3, [](BinaryWriter& w) {
+    w.pod<uint32_t>(7);
+    w.string("unread");
+  });
+  const std::string what =
+      refusal([&] { read_framed_file(path, "ESTEST", 3, 3, [](BinaryReader& r, uint32_t) { r.pod<uint32_t>("n"); }); });
+  EXPECT_NE(what.find("14 bytes left over after the payload"), std::string::npos) << what;
+}
+
+// Large pieces stream straight between the caller's memory and the file, small ones through a buffer: a payload
+// of both, read back in other pieces than it was written in, comes back bit for bit.
+TEST(FramedFile, StreamsLargeAndSmallPiecesAlike) {
+  const std::string path = temp_path("pieces.bin");
+  std::vector<uint32_t> big(3 << 20);  // 12 MB, past any buffer
+  for (size_t i = 0; i < big.size(); ++i) big[i] = static_cast<uint32_t>(i * 2654435761u);
+  write_framed_file(path, "ESTEST", 3, [&](BinaryWriter& w) {
+    for (uint32_t i = 0; i < 1000; ++i) w.pod<uint32_t>(i);
+    w.bytes(big.data(), big.size() * sizeof(uint32_t));
+    w.string("tail");
+  });
+  std::vector<char> expected(4000 + big.size() * sizeof(uint32_t));
+  for (uint32_t i = 0; i < 1000; ++i) std::memcpy(expected.data() + 4 * i, &i, 4);
+  std::memcpy(expected.data() + 4000, big.data(), big.size() * sizeof(uint32_t));
+  std::vector<char> back(expected.size());
+  std::string tail;
+  read_framed_file(path, "ESTEST", 3, 3, [&](BinaryReader& r, uint32_t) {
+    for (const auto& [from, to] : {std::pair<size_t, size_t>{0, 1332}, {1332, 4006}, {4006, back.size()}})
+      r.bytes(back.data() + from, to - from, "piece");
+    tail = r.string("tail");
+  });
+  EXPECT_TRUE(back == expected);
+  EXPECT_EQ(tail, "tail");
 }
 
 TEST(FramedFile, AFailedWriteLeavesThePreviousFileWholeAndSaysWhy) {
   const std::string path = temp_path("kept.bin");
-  write_framed_file(path, "ESTEST", 3, "the last good state");
+  write_text_frame(path, "the last good state");
   // A file size limit makes the next write fail part way, as a full disk does (EFBIG rather than ENOSPC).
   rlimit limit{};
   ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &limit), 0);
@@ -127,14 +202,14 @@ TEST(FramedFile, AFailedWriteLeavesThePreviousFileWholeAndSaysWhy) {
   ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
   std::string error;
   try {
-    write_framed_file(path, "ESTEST", 3, std::string(1 << 20, 'x'));
+    write_text_frame(path, std::string(1 << 20, 'x'));
   } catch (const std::runtime_error& e) {
     error = e.what();
   }
   ::setrlimit(RLIMIT_FSIZE, &limit);
   std::signal(SIGXFSZ, on_xfsz);
   EXPECT_NE(error.find(path + ": write failed"), std::string::npos) << "error: '" << error << "'";
-  EXPECT_EQ(read_framed_file(path, "ESTEST", 3), "the last good state");
+  EXPECT_EQ(read_text_frame(path), "the last good state");
 }
 
 TEST(Csv, WritesHeaderRowsAndAppendsOnlyUnderTheSameHeader) {

@@ -4,6 +4,7 @@
 
 #include <unistd.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <numeric>
@@ -121,9 +122,10 @@ TEST(Snapshot, RefusesAForeignFileOtherDimensionsEnvOrCapacity) {
   expect_refused(path, shape(4), "holds 8 transitions; capacity is 4");
   EXPECT_EQ(read_snapshot(path, shape(100)).buffer.size(), 8) << "a larger capacity takes a smaller snapshot";
   const std::string foreign = temp_path("foreign.snap");
-  write_framed_file(foreign, "ESCKPT", kSnapshotVersion, "not a replay");
+  const auto text = [](std::string t) { return [t](BinaryWriter& w) { w.string(t); }; };
+  write_framed_file(foreign, "ESCKPT", kSnapshotVersion, text("not a replay"));
   expect_refused(foreign, shape(), "wrong magic");
-  write_framed_file(foreign, "ESREPLAY", kSnapshotVersion + 1, "from the future");
+  write_framed_file(foreign, "ESREPLAY", kSnapshotVersion + 1, text("from the future"));
   expect_refused(foreign, shape(), "format version");
   expect_refused(temp_path("missing.snap"), shape(), "cannot open");
 }
@@ -131,9 +133,20 @@ TEST(Snapshot, RefusesAForeignFileOtherDimensionsEnvOrCapacity) {
 TEST(Snapshot, RefusesTrailingBytes) {
   const std::string path = temp_path("trailing.snap");
   write_snapshot(path, filled_state());
-  const std::string payload = read_framed_file(path, "ESREPLAY", kSnapshotVersion) + "extra";
-  write_framed_file(path, "ESREPLAY", kSnapshotVersion, payload);
-  expect_refused(path, shape(), "left over");
+  // Five bytes more after the payload, the header's size and CRC made to cover them (as docs/protocol.md lays
+  // the header out: magic 8, version 4, size 8, CRC 4).
+  std::string file;
+  {
+    std::ifstream in(path, std::ios::binary);
+    file.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  file += "extra";
+  const uint64_t size = file.size() - 24;
+  const uint32_t crc = crc32(file.data() + 24, size);
+  std::memcpy(file.data() + 12, &size, 8);
+  std::memcpy(file.data() + 20, &crc, 4);
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << file;
+  expect_refused(path, shape(), "5 bytes left over");
 }
 
 TEST(Snapshot, AnEmptyReplayRoundTrips) {
