@@ -9,6 +9,7 @@ target_link_libraries(es_replay PUBLIC es_common)
 # The es-replay server and its snapshot format: the replay behind ZeroMQ, so it sees the wire schema.
 add_library(es_replay_server STATIC
   actor_table.cc
+  background_snapshot.cc
   refusals.cc
   replay_server.cc
   snapshot.cc

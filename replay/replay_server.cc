@@ -454,26 +454,56 @@ void ReplayServer::periodic(Clock::time_point now) {
                held_.size(), requests_.size(), state_.actors.size(), learners_.size(), state_.refusals.total,
                state_.actors.lost_batches());
   }
+  if (auto outcome = background_.poll()) record_snapshot(*outcome);
   if (!config_.snapshot_path.empty() && config_.snapshot_every_s > 0 && now >= next_snapshot_) {
-    // A failed periodic snapshot (a full disk) is worth a loud log line, not the replay's life.
-    try {
-      snapshot();
-    } catch (const std::exception& e) {
-      log_->error("periodic snapshot failed: {}", e.what());
-    }
-    next_snapshot_ = Clock::now() + duration(config_.snapshot_every_s);
+    next_snapshot_ = now + duration(config_.snapshot_every_s);
+    if (!background_.running()) start_periodic_snapshot();  // else one is still being written: this one waits
   }
+}
+
+void ReplayServer::start_periodic_snapshot() {
+  try {
+    background_.start(config_.snapshot_path, state_);
+    return;
+  } catch (const std::runtime_error& e) {
+    log_->warn("{}; writing it on the serving thread instead", e.what());
+  }
+  record_snapshot(write_snapshot_here());
+}
+
+SnapshotOutcome ReplayServer::write_snapshot_here() {
+  const auto start = Clock::now();
+  SnapshotOutcome outcome{.transitions = state_.buffer.size()};
+  try {
+    write_snapshot(config_.snapshot_path, state_);
+  } catch (const std::exception& e) {
+    outcome.error = e.what();
+  }
+  outcome.seconds = seconds(Clock::now() - start);
+  return outcome;
+}
+
+// A failed periodic snapshot (a full disk) is worth a loud log line, not the replay's life; the final one's error
+// is thrown before it gets here.
+void ReplayServer::record_snapshot(const SnapshotOutcome& outcome) {
+  if (!outcome.error.empty()) {
+    ++failed_snapshots_;
+    log_->error("periodic snapshot failed: {}", outcome.error);
+  } else {
+    ++snapshots_;
+    last_snapshot_s_ = outcome.seconds;
+    log_->info("snapshot of {} transitions written to {} in {:.2f} s", outcome.transitions, config_.snapshot_path,
+               outcome.seconds);
+  }
+  publish_stats(Clock::now());
 }
 
 void ReplayServer::snapshot() {
   if (config_.snapshot_path.empty()) return;
-  const auto start = Clock::now();
-  write_snapshot(config_.snapshot_path, state_);
-  last_snapshot_s_ = seconds(Clock::now() - start);
-  ++snapshots_;
-  log_->info("snapshot of {} transitions written to {} in {:.2f} s", state_.buffer.size(), config_.snapshot_path,
-             last_snapshot_s_);
-  publish_stats(Clock::now());
+  background_.cancel();  // older than this one, which would otherwise race it for the file
+  const SnapshotOutcome outcome = write_snapshot_here();
+  if (!outcome.error.empty()) throw std::runtime_error(outcome.error);
+  record_snapshot(outcome);
 }
 
 void ReplayServer::publish_stats(Clock::time_point now) {
@@ -492,7 +522,9 @@ void ReplayServer::publish_stats(Clock::time_point now) {
       .held_inserts = held_.size(),
       .queued_requests = requests_.size(),
       .snapshots = snapshots_,
+      .failed_snapshots = failed_snapshots_,
       .last_snapshot_s = last_snapshot_s_,
+      .snapshot_running = background_.running(),
   };
 }
 

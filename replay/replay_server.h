@@ -19,6 +19,7 @@
 #include <zmq.hpp>
 
 #include "proto/zmq_io.h"
+#include "replay/background_snapshot.h"
 #include "replay/replay_state.h"
 #include "replay/sampler.h"
 #include "replay/throttled_log.h"
@@ -32,7 +33,7 @@ struct ReplayServerConfig {
   std::string algo;            // compared at the handshake; empty accepts any
   uint64_t seed = 0;           // of the sampler
   std::string snapshot_path;   // empty: no snapshots
-  double snapshot_every_s = 300;  // 0: no periodic snapshots
+  double snapshot_every_s = 300;  // 0: no periodic snapshots; periodic ones are written in the background
   bool restore = false;        // start from the snapshot at snapshot_path (which must exist)
   int max_unacked = 64;        // held batches per actor; a larger actor window is refused (window_full)
   int max_queued = 64;         // queued SampleRequests per learner (queue_full beyond)
@@ -53,8 +54,10 @@ struct ReplayServerStats {
   size_t learners = 0;
   size_t held_inserts = 0;
   size_t queued_requests = 0;
-  uint64_t snapshots = 0;      // written by this process
-  double last_snapshot_s = 0;  // how long the last one took
+  uint64_t snapshots = 0;         // written by this process
+  uint64_t failed_snapshots = 0;  // periodic ones that failed (logged; the previous file stays whole)
+  double last_snapshot_s = 0;     // how long the last one took
+  bool snapshot_running = false;  // a periodic one is being written in the background
 };
 
 class ReplayServer {
@@ -65,7 +68,8 @@ class ReplayServer {
 
   // Serves until stop is set (checked every kPollInterval), writing periodic snapshots if configured.
   void run(const std::atomic<bool>& stop);
-  // Writes config.snapshot_path now (a no-op without one). Not while run() is running on another thread.
+  // Writes config.snapshot_path now, on this thread (a no-op without one), after stopping a background one still
+  // being written: the final snapshot. Not while run() is running on another thread.
   void snapshot();
 
   ReplayServerStats stats() const;  // any thread; as of the end of the loop's last iteration
@@ -122,6 +126,9 @@ class ReplayServer {
   void serve(const QueuedRequest& request, std::chrono::steady_clock::time_point now);
   void fill_stats(wire::ReplayStats* stats, std::chrono::steady_clock::time_point now);
   void periodic(std::chrono::steady_clock::time_point now);
+  void start_periodic_snapshot();
+  SnapshotOutcome write_snapshot_here();  // on this thread; the error, if any, in the outcome
+  void record_snapshot(const SnapshotOutcome& outcome);
   void publish_stats(std::chrono::steady_clock::time_point now);
 
   // Counts and logs (throttled) a refusal; the caller answers it where the peer is known.
@@ -152,7 +159,8 @@ class ReplayServer {
   wire::Envelope ack_, sample_reply_;
 
   std::chrono::steady_clock::time_point next_snapshot_, next_tick_, next_status_;
-  uint64_t snapshots_ = 0;
+  BackgroundSnapshot background_;
+  uint64_t snapshots_ = 0, failed_snapshots_ = 0;
   double last_snapshot_s_ = 0;
 
   mutable std::mutex stats_mutex_;

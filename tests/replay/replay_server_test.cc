@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -19,6 +20,7 @@
 #include <spdlog/sinks/ostream_sink.h>
 
 #include "actor/replay_sink.h"
+#include "replay/snapshot.h"
 #include "tests/replay/test_util.h"
 
 namespace es {
@@ -682,6 +684,67 @@ TEST(ReplayServer, RestartsFromASnapshotWithTheSameTransitionsAndCountsWhatWasLo
   // The snapshot remembered sequence 6, so 7, 8 (never sent here) and 9 (refused before the Hello) are lost.
   EXPECT_TRUE(eventually(*second, [](const ReplayServerStats& st) { return st.size == 70 && st.lost_batches == 3; }));
   std::filesystem::remove_all(dir);
+}
+
+// Periodic snapshots are written by a child from the state at its fork, while the server goes on answering. Here
+// the child is held at its first step (its .tmp is a FIFO nobody reads), and the server stores and samples on.
+TEST(ReplayServer, AnswersWhileAPeriodicSnapshotIsWrittenAndItsFinalOneStopsIt) {
+  const auto dir = std::filesystem::temp_directory_path() / ("es_replay_background_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  ReplayServerConfig c = config();
+  c.snapshot_path = (dir / "replay.snap").string();
+  c.snapshot_every_s = 0.05;
+  ASSERT_EQ(::mkfifo((c.snapshot_path + ".tmp").c_str(), 0600), 0);
+  Connected s(c);
+  for (int q = 1; q <= 3; ++q) s.actor.send(transitions(q, numbered(10 * q, 10)));
+  for (int q = 1; q <= 3; ++q) ASSERT_TRUE(s.actor.ack().accepted());
+  ASSERT_TRUE(eventually(*s.server, [](const ReplayServerStats& st) { return st.snapshot_running; }));
+  s.actor.send(transitions(4, numbered(40, 10)));
+  EXPECT_TRUE(s.actor.ack().accepted());
+  s.learner.send(sample_request(1, 8));
+  EXPECT_EQ(s.learner.sample_reply().count(), 8u);
+  ReplayServerStats st = s.server->stats();
+  EXPECT_TRUE(st.snapshot_running);
+  EXPECT_EQ(st.snapshots, 0u);
+  EXPECT_EQ(st.size, 40);
+
+  std::filesystem::remove(c.snapshot_path + ".tmp");  // the held child keeps waiting on the unlinked FIFO
+  s.server.stop();
+  s.server->snapshot();  // stops the held child, then writes here
+  st = s.server->stats();
+  EXPECT_FALSE(st.snapshot_running);
+  EXPECT_EQ(st.snapshots, 1u);
+  EXPECT_EQ(st.failed_snapshots, 0u);
+  EXPECT_EQ(read_snapshot(c.snapshot_path, c.shape).buffer.size(), 40);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(ReplayServer, APeriodicSnapshotHoldsTheStoredTransitionsAndAFailedOneIsLoggedAndCounted) {
+  const auto dir = std::filesystem::temp_directory_path() / ("es_replay_periodic_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  ReplayServerConfig c = config();
+  c.snapshot_path = (dir / "replay.snap").string();
+  c.snapshot_every_s = 0.05;
+  std::ostringstream log_text;
+  auto log = std::make_shared<spdlog::logger>("replay-test", std::make_shared<spdlog::sinks::ostream_sink_mt>(log_text));
+  zmq::context_t context(1);
+  RunningServer server(c, log);
+  Peer actor(context, server->actor_endpoint(), "actor-0");
+  actor.send(hello(wire::ROLE_ACTOR, "actor-0"));
+  ASSERT_TRUE(actor.hello_reply().accepted());
+  for (int q = 1; q <= 3; ++q) actor.send(transitions(q, numbered(10 * q, 10)));
+  for (int q = 1; q <= 3; ++q) ASSERT_TRUE(actor.ack().accepted());
+  const uint64_t before = server->stats().snapshots;
+  ASSERT_TRUE(eventually(*server, [&](const ReplayServerStats& st) { return st.snapshots >= before + 2; }, 10s));
+  EXPECT_EQ(read_snapshot(c.snapshot_path, c.shape).buffer.size(), 30) << "a snapshot begun after the 30 were stored";
+
+  std::filesystem::remove_all(dir);  // the next snapshots cannot open their file
+  ASSERT_TRUE(eventually(*server, [](const ReplayServerStats& st) { return st.failed_snapshots >= 1; }, 10s));
+  actor.send(transitions(4, numbered(40, 10)));
+  EXPECT_TRUE(actor.ack().accepted()) << "the replay serves on after a failed snapshot";
+  server.stop();
+  EXPECT_NE(log_text.str().find("periodic snapshot failed: " + c.snapshot_path + ": cannot open"), std::string::npos)
+      << log_text.str();
 }
 
 TEST(ReplayServer, RefusesARestoreWithoutASnapshot) {
