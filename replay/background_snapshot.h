@@ -2,8 +2,9 @@
 // A replay snapshot written by a forked child from its copy-on-write image of the state, so the serving thread
 // goes on answering while gigabytes go to disk (a full Humanoid buffer is 3 GB). The image is the state at the
 // fork, whole and consistent. The child touches nothing but the state and the file (no sockets, no logger), and
-// dies with its parent: a replay killed mid-snapshot leaves the previous file whole, as a synchronous write would.
-// At most one is written at a time. Not thread-safe.
+// dies with the thread that started it (PR_SET_PDEATHSIG; es-replay serves on its main thread): a replay killed
+// mid-snapshot leaves the previous file whole, as a synchronous write would. At most one is written at a time.
+// Not thread-safe.
 
 #include <sys/types.h>
 
