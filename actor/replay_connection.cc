@@ -6,9 +6,6 @@
 namespace es {
 namespace {
 
-// The replay's answer to a message from a peer it holds no handshake for (docs/protocol.md).
-constexpr std::string_view kSendHelloFirst = "send Hello first";
-
 const char* role_name(wire::Role role) { return role == wire::ROLE_ACTOR ? "actor" : "learner"; }
 
 constexpr double kConnectPoll_s = 0.02;  // how often a Hello that could not be sent (no connection) is retried
@@ -28,7 +25,7 @@ ReplayConnection::ReplayConnection(zmq::context_t& context, std::string endpoint
       last_activity_(Clock::now()) {
   *hello_.mutable_hello() = wire::make_hello(me, wire::random_incarnation());
   wire::configure(socket_);
-  socket_.set(zmq::sockopt::routing_id, me.peer_id);
+  socket_.set(zmq::sockopt::routing_id, wire::routing_id(hello_.hello()));
   socket_.set(zmq::sockopt::immediate, true);
   connect_or_throw(socket_, endpoint_);
 }
@@ -89,7 +86,17 @@ ReplayConnection::Event ReplayConnection::receive(double timeout_s, bool awaitin
 
 ReplayConnection::Event ReplayConnection::on_hello_reply(const wire::HelloReply& reply) {
   if (!reply.accepted()) {
-    if (!reply.reason().starts_with(kSendHelloFirst)) {
+    if (reply.reason().starts_with(wire::kPeerIdInUse)) {
+      // Said again until the holder is gone; loudly now and then, as it may be a second process under this id.
+      const auto now = Clock::now();
+      if (now >= next_in_use_warning_) {
+        log_->warn("es-replay at {} refuses this {} for now: {}", endpoint_, role_name(hello_.hello().role()),
+                   reply.reason());
+        next_in_use_warning_ = now + std::chrono::seconds(30);
+      }
+      return Event::kNothing;
+    }
+    if (!reply.reason().starts_with(wire::kSendHelloFirst)) {
       // Said from this side where the replay's identity shows it ("peer" is then the replay).
       const std::string ours = wire::incompatibility(hello_.hello(), reply.server());
       throw std::runtime_error("es-replay at " + endpoint_ + " refused this " + role_name(hello_.hello().role()) +

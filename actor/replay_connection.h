@@ -8,7 +8,9 @@
 // Hello is accepted, receive() reports whether the session is fresh — a replay that forgot this peer, or one of
 // another incarnation — so that the owner writes off what it had in flight, or resumed: the same replay, which
 // still owes its replies. Messages are queued only on a live connection (ZMQ_IMMEDIATE), so nothing queued for a
-// dead replay reaches its successor. A refused Hello (a mismatch) throws. Not thread-safe.
+// dead replay reaches its successor. A Hello refused because another connected actor holds the peer_id is said
+// again until that one is gone (a warning every 30 s); any other refused Hello (a mismatch) throws. Not
+// thread-safe.
 
 #include <chrono>
 #include <memory>
@@ -29,7 +31,7 @@ struct ReplayConnectionOptions {
 
 class ReplayConnection {
  public:
-  // Connects a DEALER whose routing id is me.peer_id (the replay tells its peers apart by it).
+  // Connects a DEALER whose routing id is wire::routing_id: the peer_id and this process's incarnation.
   ReplayConnection(zmq::context_t& context, std::string endpoint, const wire::Identity& me,
                    ReplayConnectionOptions options, std::shared_ptr<spdlog::logger> log);
 
@@ -68,6 +70,7 @@ class ReplayConnection {
   Clock::time_point next_hello_{};
   Clock::time_point last_activity_;  // the newest message sent or received
   bool holding_ = false;  // a silence ended with the same replay answering: it holds us back, so probe quietly
+  Clock::time_point next_in_use_warning_{};
 };
 
 }  // namespace es

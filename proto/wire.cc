@@ -106,6 +106,13 @@ uint64_t random_incarnation() {
   return (uint64_t{rd()} << 32) ^ rd();
 }
 
+std::string routing_id(const Hello& hello) {
+  // ZeroMQ takes at most 255 bytes; the incarnation's 17 are what keeps it unique.
+  std::ostringstream os;
+  os << hello.peer_id().substr(0, 238) << '/' << std::hex << hello.incarnation();
+  return os.str();
+}
+
 std::string incompatibility(const Hello& mine, const Hello& theirs) {
   auto differs = [](const char* field, const auto& a, const auto& b) {
     std::ostringstream os;

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "common/transition.h"
@@ -15,6 +16,16 @@ namespace es::wire {
 
 // A receiver refuses any frame larger than this before parsing it (a Humanoid batch of 4096 transitions is ~12 MB).
 constexpr size_t kMaxMessageBytes = size_t{64} << 20;
+
+// How refused HelloReply reasons that ask a client to say Hello again begin (docs/protocol.md, section 3): the
+// replay holds no handshake of this routing id; or another connected actor holds the peer_id, which may be a
+// restarted actor's predecessor not yet noticed gone.
+constexpr std::string_view kSendHelloFirst = "send Hello first";
+constexpr std::string_view kPeerIdInUse = "peer_id in use:";
+
+// The routing id a client sets: its peer_id and its incarnation, so that two processes are never taken for one
+// (ZeroMQ would hand one's connection over to the other) while a reconnecting process keeps its own.
+std::string routing_id(const Hello& hello);
 
 struct Identity {
   Role role = ROLE_UNSPECIFIED;

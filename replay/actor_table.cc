@@ -28,6 +28,12 @@ ActorRecord* ActorTable::hello(const std::string& routing_id, const wire::Hello&
   return &a;
 }
 
+const std::string* ActorTable::holder_of(const std::string& peer_id, const std::string& routing_id) const {
+  for (const auto& [rid, a] : actors_)
+    if (a.accepted && a.peer_id == peer_id && rid != routing_id) return &rid;
+  return nullptr;
+}
+
 SequenceCheck ActorTable::advance(ActorRecord& actor, uint64_t sequence) {
   if (sequence == 0 || (actor.last_sequence != 0 && sequence <= actor.last_sequence)) return SequenceCheck::kStale;
   const bool gap = actor.last_sequence != 0 && sequence > actor.last_sequence + 1;

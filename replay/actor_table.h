@@ -46,6 +46,9 @@ class ActorTable {
 
   // The actor behind routing_id, or null.
   ActorRecord* find(const std::string& routing_id);
+  // The routing id of another actor holding peer_id (accepted by this process), or null: a second process under
+  // the same --actor-id, or the one before a restart.
+  const std::string* holder_of(const std::string& peer_id, const std::string& routing_id) const;
   // Accepts a compatible Hello: creates the record (null when the table is full), or resets its sequence if the
   // incarnation is new. A Hello repeating the known incarnation keeps the sequence.
   ActorRecord* hello(const std::string& routing_id, const wire::Hello& hello,

@@ -190,6 +190,7 @@ void ReplayServer::on_actor_message(wire::Received& msg, Clock::time_point now) 
     // Clients say Hello again after a silence (e.g. while the limiter holds their batches): not news.
     const bool again = known && actor->incarnation == hello.incarnation();
     std::string reason = check_hello(hello, wire::ROLE_ACTOR);
+    if (reason.empty()) reason = check_peer_id_free(hello.peer_id(), rid);
     if (reason.empty() && state_.actors.hello(rid, hello, now) == nullptr)
       reason = "too many actors (" + std::to_string(ActorTable::kMaxActors) + ")";
     if (!reason.empty()) refuse(Refusal::kIncompatible, "actor", rid, reason);
@@ -200,7 +201,7 @@ void ReplayServer::on_actor_message(wire::Received& msg, Clock::time_point now) 
   }
   if (!known) {
     refuse(Refusal::kNoHello, "actor", rid, "a message before an accepted Hello");
-    reply_hello(actor_side_, rid, "send Hello first");
+    reply_hello(actor_side_, rid, std::string(wire::kSendHelloFirst));
     return;
   }
   if (envelope.has_transitions()) {
@@ -297,7 +298,7 @@ void ReplayServer::on_learner_message(wire::Received& msg, Clock::time_point now
   }
   if (!learner) {
     refuse(Refusal::kNoHello, "learner", rid, "a message before an accepted Hello");
-    reply_hello(learner_side_, rid, "send Hello first");
+    reply_hello(learner_side_, rid, std::string(wire::kSendHelloFirst));
     return;
   }
   if (envelope.has_sample_request()) {
@@ -338,6 +339,43 @@ std::string ReplayServer::check_hello(const wire::Hello& hello, wire::Role role)
     return "peer_id must be 1 to " + std::to_string(kMaxPeerIdBytes) + " bytes, got " +
            std::to_string(hello.peer_id().size());
   return {};
+}
+
+// Two processes under one peer_id would interleave two streams as one actor's (the same seed's, as often as not):
+// the second is refused while the first is connected, with a reason clients take as "retry" (a restarted actor's
+// predecessor may not have been noticed gone yet; a lost machine's connection lasts until its heartbeat fails).
+std::string ReplayServer::check_peer_id_free(const std::string& peer_id, const std::string& rid) {
+  const std::string* other = state_.actors.holder_of(peer_id, rid);
+  if (!other) return "";
+  ActorRecord& holder = *state_.actors.find(*other);
+  if (!connected(actor_side_, *other)) {
+    holder.accepted = false;  // gone (a killed actor): its counters stay until it is forgotten
+    return "";
+  }
+  std::ostringstream why;
+  why << wire::kPeerIdInUse << " '" << printable(peer_id) << "' is held by another connected actor (incarnation "
+      << std::hex << holder.incarnation << "): give each actor its own --actor-id; saying Hello again until it "
+      << "is gone";
+  return why.str();
+}
+
+// A ROUTER knows whether a routing id has a connection only when sending to it with ZMQ_ROUTER_MANDATORY; the
+// probe is the HelloReply its holder already had, which a client in session ignores.
+bool ReplayServer::connected(Side& side, const std::string& rid) {
+  side.socket.set(zmq::sockopt::router_mandatory, 1);
+  bool up = true;
+  try {
+    wire::Envelope probe;
+    wire::HelloReply* reply = probe.mutable_hello_reply();
+    reply->set_accepted(true);
+    *reply->mutable_server() = mine_;
+    wire::send_to(side.socket, rid, probe, zmq::send_flags::dontwait);  // false (a full queue): connected
+  } catch (const zmq::error_t& e) {
+    up = e.num() != EHOSTUNREACH;
+  }
+  side.socket.set(zmq::sockopt::router_mandatory, 0);
+  side.unread = true;
+  return up;
 }
 
 void ReplayServer::reply_hello(Side& side, const std::string& rid, const std::string& reason) {

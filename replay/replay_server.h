@@ -115,6 +115,9 @@ class ReplayServer {
   void on_sample_request(const std::string& routing_id, LearnerRecord& learner, const wire::SampleRequest& req);
   // Checks a Hello for this socket's role; empty when it may connect.
   std::string check_hello(const wire::Hello& hello, wire::Role role) const;
+  // Empty unless another connected actor holds peer_id (then the refusal's reason).
+  std::string check_peer_id_free(const std::string& peer_id, const std::string& rid);
+  bool connected(Side& side, const std::string& rid);
   void reply_hello(Side& side, const std::string& routing_id, const std::string& reason);
   // Sends without blocking (a peer whose queue is full loses the message, as ROUTER sockets do).
   void send(Side& side, const std::string& routing_id, const wire::Envelope& envelope);

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # (f) An actor for another env than the replay's is refused at the handshake: it exits at once with one clear
-# error line naming both envs, and the replay, which counts the refusal, serves on.
+# error line naming both envs, and the replay, which counts the refusal, serves on. A second actor under an
+# --actor-id a connected actor holds is refused for now, and says why; it is accepted once the holder is gone.
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 base=$(free_base_port 3) || fail "no free ports for this scenario"
@@ -19,7 +20,24 @@ grep -q "^es-actor: error: es-replay at $actors refused this actor: env differs:
   fail "the error line does not name both envs: $(grep error "$log")"
 ok "the mismatched actor exited with status $exit_status: $(grep error "$log")"
 
-wait_until 10 "es-replay logs the refusal" grep -q "refused incompatible message from actor 'actor-7'" "$tmp/replay.log"
+wait_until 10 "es-replay logs the refusal" grep -q "refused incompatible message from actor 'actor-7/" "$tmp/replay.log"
 alive replay || fail "es-replay died refusing an actor"
 ok "es-replay counted the refusal and serves on"
+
+weights=tcp://127.0.0.1:$((base + 2))
+spawn holder "$actor_bin" "${flags[@]}" --actor-id 3 --replay "$actors" --learner "$weights"
+wait_until 30 "the first actor-3 connects" grep -q "connected to es-replay" "$tmp/holder.log"
+spawn second "$actor_bin" "${flags[@]}" --actor-id 3 --replay "$actors" --learner "$weights"
+wait_until 30 "the second actor-3 is refused for now" \
+  grep -q "refuses this actor for now: peer_id in use: 'actor-3' is held by another connected actor" "$tmp/second.log"
+sleep 1
+alive second || fail "the second actor-3 exited instead of waiting"
+! grep -q "connected to es-replay" "$tmp/second.log" || fail "the second actor-3 was let in beside the first"
+ok "a second actor-3 waits, refused: $(grep -o "peer_id in use: .*--actor-id" "$tmp/second.log" | head -n 1)"
+kill -KILL "${pid_of[holder]}"
+finish holder 10
+wait_until 30 "the second actor-3 is accepted once the first is gone" grep -q "connected to es-replay" "$tmp/second.log"
+ok "with the first actor-3 killed, the second was accepted"
+kill -TERM "${pid_of[second]}"
+finish second 30
 echo "PASS"

@@ -651,6 +651,39 @@ TEST(ReplayServer, CountsGapsResetsOnANewIncarnationAndReportsEpisodesOnce) {
   EXPECT_TRUE(c.actor.ack().accepted());
 }
 
+// Two processes under one --actor-id: the second is refused, for now, while the first is connected (the refusal
+// says so, and the first is served on), and accepted once the first's connection is gone.
+TEST(ReplayServer, RefusesAPeerIdAnotherConnectedActorHoldsUntilItsConnectionIsGone) {
+  zmq::context_t context(1);
+  RunningServer server(config());
+  auto first = std::make_unique<Peer>(context, server->actor_endpoint(), "actor-0/1");
+  first->send(hello(wire::ROLE_ACTOR, "actor-0", 1));
+  ASSERT_TRUE(first->hello_reply().accepted());
+  Peer second(context, server->actor_endpoint(), "actor-0/2");
+  second.send(hello(wire::ROLE_ACTOR, "actor-0", 2));
+  const wire::HelloReply refused = second.hello_reply();
+  EXPECT_FALSE(refused.accepted());
+  EXPECT_EQ(refused.reason().rfind(wire::kPeerIdInUse, 0), 0u) << refused.reason();
+  EXPECT_NE(refused.reason().find("'actor-0' is held by another connected actor (incarnation 1)"), std::string::npos)
+      << refused.reason();
+  EXPECT_TRUE(first->hello_reply().accepted()) << "the probe of its connection: the HelloReply it had";
+  first->send(transitions(1, numbered(0, 10)));
+  EXPECT_TRUE(first->ack().accepted()) << "the holder is served on";
+  EXPECT_EQ(server->stats().refusals[Refusal::kIncompatible], 1u);
+
+  first.reset();  // its process is gone: the connection closes
+  bool accepted = false;
+  for (int i = 0; i < 100 && !accepted; ++i) {
+    second.send(hello(wire::ROLE_ACTOR, "actor-0", 2));
+    accepted = second.hello_reply().accepted();
+    if (!accepted) std::this_thread::sleep_for(10ms);
+  }
+  EXPECT_TRUE(accepted) << "the peer_id stayed held after its holder's connection closed";
+  second.send(transitions(1, numbered(10, 10)));
+  EXPECT_TRUE(second.ack().accepted());
+  EXPECT_TRUE(eventually(*server, [](const ReplayServerStats& st) { return st.size == 20; }));
+}
+
 TEST(ReplayServer, RestartsFromASnapshotWithTheSameTransitionsAndCountsWhatWasLost) {
   const auto dir = std::filesystem::temp_directory_path() / ("es_replay_server_test_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
