@@ -110,7 +110,8 @@ int main(int argc, char** argv) {
                                 .env_id = config.env,
                                 .obs_dim = spec.obs_dim,
                                 .act_dim = spec.act_dim,
-                                .algo = config.algo};
+                                .algo = config.algo,
+                                .env_digest = spec.digest};
     es::ReplaySink sink(
         context, flags.replay, me,
         {.window = flags.window,

@@ -37,7 +37,8 @@ DistributedLearner::DistributedLearner(TrainConfig config, FleetConfig fleet, Ru
                           .env_id = config_.env,
                           .obs_dim = spec.obs_dim,
                           .act_dim = spec.act_dim,
-                          .algo = config_.algo};
+                          .algo = config_.algo,
+                          .env_digest = spec.digest};
   source_ = std::make_unique<ReplaySource>(
       context_, fleet_.replay, me,
       ReplaySourceOptions{.prefetch = fleet_.prefetch, .connection = {.silence_s = fleet_.replay_timeout_s}}, log_);

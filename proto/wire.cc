@@ -98,6 +98,7 @@ Hello make_hello(const Identity& me, uint64_t incarnation) {
   h.set_obs_dim(static_cast<uint32_t>(me.obs_dim));
   h.set_act_dim(static_cast<uint32_t>(me.act_dim));
   h.set_algo(me.algo);
+  h.set_env_digest(me.env_digest);
   return h;
 }
 
@@ -124,6 +125,13 @@ std::string incompatibility(const Hello& mine, const Hello& theirs) {
   if (theirs.env_id() != mine.env_id()) return differs("env", mine.env_id(), theirs.env_id());
   if (theirs.obs_dim() != mine.obs_dim()) return differs("obs_dim", mine.obs_dim(), theirs.obs_dim());
   if (theirs.act_dim() != mine.act_dim()) return differs("act_dim", mine.act_dim(), theirs.act_dim());
+  if (mine.env_digest() != 0 && theirs.env_digest() != 0 && theirs.env_digest() != mine.env_digest()) {
+    std::ostringstream peer, mine_hex;
+    peer << std::hex << theirs.env_digest();
+    mine_hex << std::hex << mine.env_digest();
+    return differs("env digest", mine_hex.str(), peer.str()) +
+           " (the same env id stepping differently: another model file, --contact-forces, or MuJoCo build)";
+  }
   if (!mine.algo().empty() && !theirs.algo().empty() && theirs.algo() != mine.algo())
     return differs("algo", mine.algo(), theirs.algo());
   return {};

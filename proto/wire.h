@@ -34,6 +34,7 @@ struct Identity {
   int obs_dim = 0;
   int act_dim = 0;
   std::string algo;
+  uint32_t env_digest = 0;  // env::EnvSpec::digest; 0 for a process without an env of its own
 };
 
 Hello make_hello(const Identity& me, uint64_t incarnation);

@@ -65,6 +65,7 @@ es::ReplayServerConfig resolve(const ReplayFlags& f, const es::TrainConfig& trai
   c.shape.env_id = spec.id;
   c.shape.obs_dim = spec.obs_dim;
   c.shape.act_dim = spec.act_dim;
+  c.env_digest = spec.digest;
   require(f.capacity >= 0, "--capacity must be positive");
   c.shape.capacity = f.capacity > 0 ? f.capacity : train.buffer_size;
   require(f.min_size >= 0, "--min-size must be positive");

@@ -105,7 +105,8 @@ ReplayServer::ReplayServer(ReplayServerConfig config, std::shared_ptr<spdlog::lo
                               .env_id = config_.shape.env_id,
                               .obs_dim = config_.shape.obs_dim,
                               .act_dim = config_.shape.act_dim,
-                              .algo = config_.algo},
+                              .algo = config_.algo,
+                              .env_digest = config_.env_digest},
                              wire::random_incarnation())),
       max_batch_(std::min<int64_t>(
           state_.limiter.max_sample_batch(),

@@ -31,6 +31,7 @@ struct ReplayServerConfig {
   std::string learner_bind = "tcp://*:5556";
   ReplayShape shape;           // env, dimensions, capacity and rate limiter
   std::string algo;            // compared at the handshake; empty accepts any
+  uint32_t env_digest = 0;     // env::EnvSpec::digest, compared at the handshake; 0 accepts any
   uint64_t seed = 0;           // of the sampler
   std::string snapshot_path;   // empty: no snapshots
   double snapshot_every_s = 300;  // 0: no periodic snapshots; periodic ones are written in the background

@@ -2,6 +2,7 @@
 // The environment interface every actor and evaluator steps: Gym MuJoCo locomotion semantics (float64 observations,
 // unclipped actions, terminated vs. time-limit truncated), behind a factory keyed by Gym id.
 
+#include <cstdint>
 #include <memory>
 #include <span>
 #include <string>
@@ -18,6 +19,9 @@ struct EnvSpec {
   int max_episode_steps = 1000;
   double dt = 0.0;                        // seconds per env step: timestep * frame_skip
   std::vector<double> action_low, action_high;  // the actuators' ctrlrange
+  // A CRC-32 of the compiled model (MuJoCo's binary form) and the options that change transitions: equal digests
+  // step alike, so processes compare them at the handshake (another model file, option or MuJoCo build differs).
+  uint32_t digest = 0;
 };
 
 // Gym semantics: truncated = the time limit was hit on a step that did not terminate.

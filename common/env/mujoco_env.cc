@@ -2,6 +2,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include "common/binary_io.h"
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -10,6 +12,7 @@
 #include <limits>
 #include <mutex>
 #include <stdexcept>
+#include <vector>
 
 #include "common/env/physics_reset.h"
 
@@ -130,6 +133,18 @@ MujocoEnv::MujocoEnv(std::string id, const TaskConfig& config, const EnvOptions&
     spec_.action_low.push_back(limited ? m->actuator_ctrlrange[2 * i] : -kInf);
     spec_.action_high.push_back(limited ? m->actuator_ctrlrange[2 * i + 1] : kInf);
   }
+  spec_.digest = digest_of(m);
+}
+
+uint32_t MujocoEnv::digest_of(const mjModel* m) const {
+  std::vector<char> mjb(static_cast<size_t>(mj_sizeModel(m)));
+  mj_saveModel(m, nullptr, mjb.data(), static_cast<int>(mjb.size()));
+  uint32_t crc = crc32(mjb.data(), mjb.size());
+  const auto fold = [&](const auto& value) { crc = crc32(&value, sizeof value, crc); };
+  fold(frame_skip_);
+  fold(reset_noise_scale_);
+  fold(contact_forces_);
+  return crc;
 }
 
 void MujocoEnv::check_obs_size(std::span<double> obs) const {

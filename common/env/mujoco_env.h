@@ -74,6 +74,7 @@ class MujocoEnv : public Env {
     void operator()(mjData* d) const { mj_deleteData(d); }
   };
   void check_obs_size(std::span<double> obs) const;
+  uint32_t digest_of(const mjModel* m) const;  // EnvSpec::digest
 
   EnvSpec spec_;
   std::unique_ptr<mjModel, ModelDeleter> model_;

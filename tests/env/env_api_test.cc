@@ -218,6 +218,28 @@ TEST(EnvModelLookup, CustomModelIsTheExtensionPoint) {
   EXPECT_DOUBLE_EQ(env.model()->geom_friction[3 * foot], 1.5);
 }
 
+// The digest processes compare at the handshake: the same for the same model and options (also when written
+// elsewhere), different when the model or an option that changes transitions differs.
+TEST(EnvDigest, TellsApartWhatStepsDifferentlyAndNothingElse) {
+  const uint32_t hopper = make_env("Hopper-v2")->spec().digest;
+  EXPECT_NE(hopper, 0u);
+  EXPECT_EQ(make_env("Hopper-v2")->spec().digest, hopper);
+  TempDir copy;
+  write_file(copy.path() / "hopper.xml", default_hopper_xml());
+  EXPECT_EQ(make_env("Hopper-v2", dir_options(copy.path()))->spec().digest, hopper) << "the same model elsewhere";
+
+  std::string xml = default_hopper_xml();
+  const auto at = xml.find("friction=\"2.0\"");
+  ASSERT_NE(at, std::string::npos);
+  xml.replace(at, 14, "friction=\"1.9\"");
+  TempDir other;
+  write_file(other.path() / "hopper.xml", xml);
+  EXPECT_NE(make_env("Hopper-v2", dir_options(other.path()))->spec().digest, hopper) << "a foot's friction";
+  EXPECT_NE(make_env("Hopper-v2", EnvOptions{.reset_noise_scale = 0.1})->spec().digest, hopper);
+  EXPECT_NE(make_env("Ant-v2", EnvOptions{.contact_forces = true})->spec().digest, make_env("Ant-v2")->spec().digest);
+  EXPECT_NE(make_env("Walker2d-v2")->spec().digest, hopper);
+}
+
 TEST(EnvErrors, MuJoCoErrorsThrowInsteadOfExiting) {
   // Also after a failed load, which goes through MuJoCo's own compiler error handling.
   EXPECT_THROW(make_env("Hopper-v2", path_options("/nonexistent.xml")), std::runtime_error);

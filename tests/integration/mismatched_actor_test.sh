@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # (f) An actor for another env than the replay's is refused at the handshake: it exits at once with one clear
-# error line naming both envs, and the replay, which counts the refusal, serves on. A second actor under an
-# --actor-id a connected actor holds is refused for now, and says why; it is accepted once the holder is gone.
+# error line naming both envs, and the replay, which counts the refusal, serves on; so is one whose model differs
+# (the env digest). A second actor under an --actor-id a connected actor holds is refused for now, and says why;
+# it is accepted once the holder is gone.
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 base=$(free_base_port 3) || fail "no free ports for this scenario"
@@ -23,6 +24,17 @@ ok "the mismatched actor exited with status $exit_status: $(grep error "$log")"
 wait_until 10 "es-replay logs the refusal" grep -q "refused incompatible message from actor 'actor-7/" "$tmp/replay.log"
 alive replay || fail "es-replay died refusing an actor"
 ok "es-replay counted the refusal and serves on"
+
+# The same env id with another model (one foot's friction changed) steps differently: refused as clearly.
+cp -r "$ES_MODEL_DIR" "$tmp/models"
+sed -i 's/friction="2.0"/friction="1.9"/' "$tmp/models/hopper.xml"
+spawn slippery "$actor_bin" "${flags[@]}" --model-dir "$tmp/models" --actor-id 8 --replay "$actors" \
+  --learner "tcp://127.0.0.1:$((base + 2))"
+finish slippery 30
+[ "$exit_status" = 1 ] || fail "the actor with another model exited with status $exit_status"
+grep -q "^es-actor: error: es-replay at $actors refused this actor: env digest differs: .*another model file" \
+  "$tmp/slippery.log" || fail "the refusal does not name the env digest: $(grep error "$tmp/slippery.log")"
+ok "the actor with another model was refused: $(grep -o 'env digest differs: [^(]*' "$tmp/slippery.log")"
 
 weights=tcp://127.0.0.1:$((base + 2))
 spawn holder "$actor_bin" "${flags[@]}" --actor-id 3 --replay "$actors" --learner "$weights"

@@ -52,4 +52,20 @@ TEST(Wire, AFieldShorterThanTheCountIsRefusedNamingIt) {
 }
 
 }  // namespace
+// Two processes of one env id whose models or options differ step differently: their digests say so, and a
+// process without an env (digest 0) is compared on the rest alone.
+TEST(Wire, HandshakesCompareEnvDigestsWhereBothHaveOne) {
+  using namespace wire;
+  const Identity base{.role = ROLE_ACTOR, .peer_id = "actor-0", .env_id = "Hopper-v2", .obs_dim = 11, .act_dim = 3};
+  Identity a = base, b = base;
+  a.env_digest = 0x1a2b;
+  b.env_digest = 0x3c4d;
+  const std::string why = incompatibility(make_hello(a, 1), make_hello(b, 2));
+  EXPECT_NE(why.find("env digest differs: peer has '3c4d', this process has '1a2b'"), std::string::npos) << why;
+  EXPECT_NE(why.find("another model file"), std::string::npos) << why;
+  EXPECT_EQ(incompatibility(make_hello(a, 1), make_hello(a, 2)), "");
+  EXPECT_EQ(incompatibility(make_hello(a, 1), make_hello(base, 2)), "");
+  EXPECT_EQ(incompatibility(make_hello(base, 1), make_hello(b, 2)), "");
+}
+
 }  // namespace es
