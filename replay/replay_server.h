@@ -119,6 +119,7 @@ class ReplayServer {
   // Empty unless another connected actor holds peer_id (then the refusal's reason).
   std::string check_peer_id_free(const std::string& peer_id, const std::string& rid);
   bool connected(Side& side, const std::string& rid);
+  void forget_departed_learners(const std::string& peer_id, const std::string& rid);
   void reply_hello(Side& side, const std::string& routing_id, const std::string& reason);
   // Sends without blocking (a peer whose queue is full loses the message, as ROUTER sockets do).
   void send(Side& side, const std::string& routing_id, const wire::Envelope& envelope);

@@ -248,6 +248,37 @@ TEST(ReplayServer, AnswersPipelinedRequestsInOrder) {
   }
 }
 
+// A restarted es-learner comes back under a new routing id (wire::routing_id): the requests its predecessor
+// queued are dropped once its connection is gone, not served to nobody out of the sampling budget.
+TEST(ReplayServer, ALearnerBackUnderANewRoutingIdDropsItsPredecessorsRequests) {
+  zmq::context_t context(1);
+  ReplayServerConfig cfg = config(/*min_size=*/20);
+  RunningServer server(cfg);
+  Peer actor(context, server->actor_endpoint(), "actor-0/1");
+  actor.send(hello(wire::ROLE_ACTOR, "actor-0"));
+  ASSERT_TRUE(actor.hello_reply().accepted());
+  auto before = std::make_unique<Peer>(context, server->learner_endpoint(), "learner/1");
+  before->send(hello(wire::ROLE_LEARNER, "learner", 1));
+  ASSERT_TRUE(before->hello_reply().accepted());
+  for (uint64_t id = 1; id <= 4; ++id) before->send(sample_request(id, 8));
+  ASSERT_TRUE(eventually(*server, [](const ReplayServerStats& st) { return st.queued_requests == 4; }));
+  before.reset();
+  Peer after(context, server->learner_endpoint(), "learner/2");
+  bool accepted = false;
+  for (int i = 0; i < 100 && !accepted; ++i) {
+    after.send(hello(wire::ROLE_LEARNER, "learner", 2));
+    accepted = after.hello_reply().accepted();
+  }
+  ASSERT_TRUE(accepted);
+  after.send(sample_request(11, 8));
+  actor.send(transitions(1, numbered(0, 20)));
+  ASSERT_TRUE(actor.ack().accepted());
+  EXPECT_EQ(after.sample_reply().request_id(), 11u);
+  EXPECT_TRUE(eventually(*server, [](const ReplayServerStats& st) { return st.queued_requests == 0; }));
+  EXPECT_EQ(server->stats().sampled, 8u) << "the departed learner's requests were served";
+  EXPECT_EQ(server->stats().learners, 1u);
+}
+
 TEST(ReplayServer, ARestartedLearnerStartsWithAnEmptyRequestQueue) {
   ReplayServerConfig cfg = config(/*min_size=*/20);
   cfg.max_queued = 4;
