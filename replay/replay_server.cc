@@ -119,6 +119,10 @@ ReplayServer::ReplayServer(ReplayServerConfig config, std::shared_ptr<spdlog::lo
     // A restarted peer reconnects under the same routing id; without handover ZeroMQ would ignore it until the
     // old connection timed out.
     socket->set(zmq::sockopt::router_handover, 1);
+    // A lost machine's connection is closed after 10 s without an answer to these pings (TCP alone keeps it for
+    // hours), so the actor id it held is free again (check_peer_id_free).
+    socket->set(zmq::sockopt::heartbeat_ivl, 2000);
+    socket->set(zmq::sockopt::heartbeat_timeout, 10000);
   }
   bind_or_throw(actor_side_.socket, config_.actor_bind, "--actor-bind");
   bind_or_throw(learner_side_.socket, config_.learner_bind, "--learner-bind");

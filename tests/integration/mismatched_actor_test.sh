@@ -2,7 +2,7 @@
 # (f) An actor for another env than the replay's is refused at the handshake: it exits at once with one clear
 # error line naming both envs, and the replay, which counts the refusal, serves on; so is one whose model differs
 # (the env digest). A second actor under an --actor-id a connected actor holds is refused for now, and says why;
-# it is accepted once the holder is gone.
+# it is accepted once the holder is gone (here it stops answering, as a lost machine would).
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 base=$(free_base_port 3) || fail "no free ports for this scenario"
@@ -46,10 +46,15 @@ sleep 1
 alive second || fail "the second actor-3 exited instead of waiting"
 ! grep -q "connected to es-replay" "$tmp/second.log" || fail "the second actor-3 was let in beside the first"
 ok "a second actor-3 waits, refused: $(grep -o "peer_id in use: .*--actor-id" "$tmp/second.log" | head -n 1)"
+# A stopped process answers no heartbeat, as a machine that vanished does not: the replay closes its connection
+# after 10 s, and the id is free.
+kill -STOP "${pid_of[holder]}"
+stopped_at=$(date +%s)
+wait_until 40 "the second actor-3 is accepted once the first stops answering" \
+  grep -q "connected to es-replay" "$tmp/second.log"
+ok "with the first actor-3 stopped, the second was accepted after $(($(date +%s) - stopped_at)) s"
 kill -KILL "${pid_of[holder]}"
 finish holder 10
-wait_until 30 "the second actor-3 is accepted once the first is gone" grep -q "connected to es-replay" "$tmp/second.log"
-ok "with the first actor-3 killed, the second was accepted"
 kill -TERM "${pid_of[second]}"
 finish second 30
 echo "PASS"

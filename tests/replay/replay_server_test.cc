@@ -750,14 +750,20 @@ TEST(ReplayServer, RestartsFromASnapshotWithTheSameTransitionsAndCountsWhatWasLo
   std::filesystem::remove_all(dir);
 }
 
+// A config whose snapshots go to dir (created here, removed by the caller), periodically every every_s seconds.
+ReplayServerConfig snapshotting_config(const std::filesystem::path& dir, double every_s) {
+  std::filesystem::create_directories(dir);
+  ReplayServerConfig c = config();
+  c.snapshot_path = (dir / "replay.snap").string();
+  c.snapshot_every_s = every_s;
+  return c;
+}
+
 // Periodic snapshots are written by a child from the state at its fork, while the server goes on answering. Here
 // the child is held at its first step (its .tmp is a FIFO nobody reads), and the server stores and samples on.
 TEST(ReplayServer, AnswersWhileAPeriodicSnapshotIsWrittenAndItsFinalOneStopsIt) {
   const auto dir = std::filesystem::temp_directory_path() / ("es_replay_background_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  ReplayServerConfig c = config();
-  c.snapshot_path = (dir / "replay.snap").string();
-  c.snapshot_every_s = 0.05;
+  const ReplayServerConfig c = snapshotting_config(dir, 0.05);
   ASSERT_EQ(::mkfifo((c.snapshot_path + ".tmp").c_str(), 0600), 0);
   Connected s(c);
   for (int q = 1; q <= 3; ++q) s.actor.send(transitions(q, numbered(10 * q, 10)));
@@ -785,10 +791,7 @@ TEST(ReplayServer, AnswersWhileAPeriodicSnapshotIsWrittenAndItsFinalOneStopsIt) 
 
 TEST(ReplayServer, APeriodicSnapshotHoldsTheStoredTransitionsAndAFailedOneIsLoggedAndCounted) {
   const auto dir = std::filesystem::temp_directory_path() / ("es_replay_periodic_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  ReplayServerConfig c = config();
-  c.snapshot_path = (dir / "replay.snap").string();
-  c.snapshot_every_s = 0.05;
+  const ReplayServerConfig c = snapshotting_config(dir, 0.05);
   std::ostringstream log_text;
   auto log = std::make_shared<spdlog::logger>("replay-test", std::make_shared<spdlog::sinks::ostream_sink_mt>(log_text));
   zmq::context_t context(1);
