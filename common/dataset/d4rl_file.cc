@@ -24,15 +24,22 @@ class Handle {
   Handle& operator=(const Handle&) = delete;
   hid_t get() const { return id_; }
   bool ok() const { return id_ >= 0; }
+  // Closes it now; false when the close failed (for a file: what it still had to write could not be written).
+  bool close() { return close_(std::exchange(id_, -1)) >= 0; }
 
  private:
   hid_t id_;
   herr_t (*close_)(hid_t);
 };
 
-// HDF5 prints a stack of errors to stderr by default; es-rl reports its own one line instead.
+// HDF5 prints a stack of errors to stderr by default; es-rl reports its own one line instead. Nor does its atexit
+// handler run: HDF5 1.10's crashes on a file whose close failed (a full disk), and every file here is closed by
+// the code that opened it. Both before anything else of HDF5 runs.
 void silence_hdf5() {
-  static const bool silenced = [] { return H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr) >= 0; }();
+  static const bool silenced = [] {
+    H5dont_atexit();
+    return H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr) >= 0;
+  }();
   (void)silenced;
 }
 
@@ -209,35 +216,38 @@ void write_d4rl(const std::string& path, const D4rlData& d) {
   {
     Handle file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
     if (!file.ok()) throw std::runtime_error("dataset " + path + ": cannot create " + tmp);
-    const auto table = [&](const char* key, const Matrix& m) {
-      const hsize_t dims[2] = {n, static_cast<hsize_t>(m.rows())};
-      write_array(file.get(), key, H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, m.data(), 2, dims, path);
-    };
-    table("observations", d.observations);
-    table("actions", d.actions);
-    if (d.next_observations.size() > 0) table("next_observations", d.next_observations);
-    const hsize_t dims[1] = {n};
-    write_array(file.get(), "rewards", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, d.rewards.data(), 1, dims, path);
-    // numpy's bool as h5py stores it: an int8 enum {FALSE = 0, TRUE = 1}.
-    Handle boolean(H5Tenum_create(H5T_NATIVE_INT8), H5Tclose);
-    const int8_t no = 0, yes = 1;
-    H5Tenum_insert(boolean.get(), "FALSE", &no);
-    H5Tenum_insert(boolean.get(), "TRUE", &yes);
-    write_array(file.get(), "terminals", boolean.get(), boolean.get(), d.terminals.data(), 1, dims, path);
-    if (!d.timeouts.empty())
-      write_array(file.get(), "timeouts", boolean.get(), boolean.get(), d.timeouts.data(), 1, dims, path);
-    if (!d.env_id.empty()) {
-      Handle group(H5Gcreate2(file.get(), "metadata", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
-      Handle text(H5Tcopy(H5T_C_S1), H5Tclose);
-      H5Tset_size(text.get(), d.env_id.size());
-      Handle scalar(H5Screate(H5S_SCALAR), H5Sclose);
-      Handle set(H5Dcreate2(group.get(), "env_id", text.get(), scalar.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-                 H5Dclose);
-      if (!group.ok() || !set.ok() ||
-          H5Dwrite(set.get(), text.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, d.env_id.data()) < 0)
-        throw std::runtime_error("dataset " + path + ": cannot write key 'metadata/env_id'");
+    {  // every object of the file closed before it, so that its own close is the last write
+      const auto table = [&](const char* key, const Matrix& m) {
+        const hsize_t dims[2] = {n, static_cast<hsize_t>(m.rows())};
+        write_array(file.get(), key, H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, m.data(), 2, dims, path);
+      };
+      table("observations", d.observations);
+      table("actions", d.actions);
+      if (d.next_observations.size() > 0) table("next_observations", d.next_observations);
+      const hsize_t dims[1] = {n};
+      write_array(file.get(), "rewards", H5T_IEEE_F32LE, H5T_NATIVE_FLOAT, d.rewards.data(), 1, dims, path);
+      // numpy's bool as h5py stores it: an int8 enum {FALSE = 0, TRUE = 1}.
+      Handle boolean(H5Tenum_create(H5T_NATIVE_INT8), H5Tclose);
+      const int8_t no = 0, yes = 1;
+      H5Tenum_insert(boolean.get(), "FALSE", &no);
+      H5Tenum_insert(boolean.get(), "TRUE", &yes);
+      write_array(file.get(), "terminals", boolean.get(), boolean.get(), d.terminals.data(), 1, dims, path);
+      if (!d.timeouts.empty())
+        write_array(file.get(), "timeouts", boolean.get(), boolean.get(), d.timeouts.data(), 1, dims, path);
+      if (!d.env_id.empty()) {
+        Handle group(H5Gcreate2(file.get(), "metadata", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+        Handle text(H5Tcopy(H5T_C_S1), H5Tclose);
+        H5Tset_size(text.get(), d.env_id.size());
+        Handle scalar(H5Screate(H5S_SCALAR), H5Sclose);
+        Handle set(H5Dcreate2(group.get(), "env_id", text.get(), scalar.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                   H5Dclose);
+        if (!group.ok() || !set.ok() ||
+            H5Dwrite(set.get(), text.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, d.env_id.data()) < 0)
+          throw std::runtime_error("dataset " + path + ": cannot write key 'metadata/env_id'");
+      }
     }
-    if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) throw std::runtime_error("dataset " + path + ": cannot flush");
+    if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0 || !file.close())
+      throw std::runtime_error("dataset " + path + ": cannot write " + tmp + " to its end (disk full?)");
   }
   replace_file(tmp, path);
 }

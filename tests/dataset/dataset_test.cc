@@ -1,6 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <sys/resource.h>
+
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -81,6 +84,29 @@ TEST_F(DatasetTest, RoundTripsEveryKey) {
   d.env_id.clear();  // D4RL's own files have no metadata/env_id
   write_d4rl(dir + "/e.hdf5", d);
   EXPECT_EQ(read_d4rl(dir + "/e.hdf5").env_id, "");
+}
+
+// A write that fails part way (a file size limit, as on a full disk) says so, naming the file, and leaves the
+// dataset that was there whole.
+TEST_F(DatasetTest, AFailedWriteLeavesThePreviousDatasetWholeAndSaysWhy) {
+  const std::string path = dir + "/kept.hdf5";
+  const D4rlData before = sample(5);
+  write_d4rl(path, before);
+  rlimit limit{};
+  ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &limit), 0);
+  const rlimit small{.rlim_cur = 64 << 10, .rlim_max = limit.rlim_max};
+  const auto on_xfsz = std::signal(SIGXFSZ, SIG_IGN);  // else the kernel kills the writer
+  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
+  std::string error;
+  try {
+    write_d4rl(path, sample(20000));  // about 400 KB
+  } catch (const std::runtime_error& e) {
+    error = e.what();
+  }
+  ::setrlimit(RLIMIT_FSIZE, &limit);
+  std::signal(SIGXFSZ, on_xfsz);
+  EXPECT_NE(error.find("dataset " + path + ": "), std::string::npos) << "error: '" << error << "'";
+  expect_same(read_d4rl(path, 2, 1), before);
 }
 
 TEST_F(DatasetTest, ReadsTheFilesH5pyWritesAsD4rlDoes) {
