@@ -110,14 +110,26 @@ std::string BinaryReader::string(const char* what, size_t max_size) {
   return s;
 }
 
+void remove_part_written(const std::string& tmp) noexcept {
+  std::error_code ec;
+  std::filesystem::remove(tmp, ec);
+}
+
 void write_file_whole(const std::string& path, const std::function<void(std::ostream&)>& write) {
   const std::string tmp = path + ".tmp";
-  {
+  try {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) throw std::runtime_error(path + ": cannot open " + tmp + " for writing: " + std::strerror(errno));
-    write(out);
+    try {
+      write(out);
+    } catch (const std::runtime_error& e) {  // a part's writer, which knows its part but not the file
+      throw std::runtime_error(path + ": " + e.what());
+    }
     out.flush();
     if (!out) throw std::runtime_error(path + ": write failed (disk full?)");
+  } catch (...) {
+    remove_part_written(tmp);
+    throw;
   }
   replace_file(tmp, path);
 }

@@ -69,8 +69,10 @@ class BinaryReader {
 // fsync of the directory. A failed fsync removes tmp and throws, naming path, leaving path as it was.
 void replace_file(const std::string& tmp, const std::string& path);
 // Writes what `write` puts into the stream to path, atomically: beside it, then replace_file. Throws naming path
-// when the write fails (a full disk), leaving path as it was.
+// when the write fails (a full disk), leaving path as it was and removing what it had written beside it.
 void write_file_whole(const std::string& path, const std::function<void(std::ostream&)>& write);
+// Removes a file written part way before its write failed: on a full disk it holds the space that is missing.
+void remove_part_written(const std::string& tmp) noexcept;
 // Writes one frame to path, atomically (write_file_whole): what write_payload puts through its writer goes to the
 // file as it comes, its CRC taken on the way, and the header's size and CRC are filled in after it.
 void write_framed_file(const std::string& path, std::string_view magic, uint32_t version,

@@ -284,7 +284,7 @@ void ReplayServer::on_learner_message(wire::Received& msg, Clock::time_point now
     const wire::Hello& hello = envelope.hello();
     const bool again = learner && learner->incarnation == hello.incarnation();
     std::string reason = check_hello(hello, wire::ROLE_LEARNER);
-    if (reason.empty() && !learner) forget_departed_learners(hello.peer_id(), rid);
+    if (reason.empty()) forget_departed_learners(hello.peer_id(), rid);
     if (reason.empty() && !learner && learners_.size() >= kMaxLearners)
       reason = "too many learners (" + std::to_string(kMaxLearners) + ")";
     if (reason.empty()) {
@@ -385,7 +385,8 @@ bool ReplayServer::connected(Side& side, const std::string& rid) {
 }
 
 // A restarted learner comes back under a new routing id: its predecessor's record goes once its connection is seen
-// gone, and with it the requests queued under it (serve() drops those of a forgotten learner unanswered).
+// gone (at the new one's Hello, or at a later one), and with it the requests queued under it (serve() drops those
+// of a forgotten learner unanswered).
 void ReplayServer::forget_departed_learners(const std::string& peer_id, const std::string& rid) {
   std::erase_if(learners_, [&](const auto& entry) {
     return entry.first != rid && entry.second.peer_id == peer_id && !connected(learner_side_, entry.first);

@@ -191,6 +191,20 @@ TEST(FramedFile, StreamsLargeAndSmallPiecesAlike) {
   EXPECT_EQ(tail, "tail");
 }
 
+TEST(FramedFile, APartThatFailsIsNamedWithTheFileAndLeavesNothingBeside) {
+  const std::string path = temp_path("failed-part.bin");
+  write_text_frame(path, "the last good state");
+  const std::string what = refusal([&] {
+    write_framed_file(path, "ESTEST", 3, [](BinaryWriter& w) {
+      w.string("half");
+      throw std::runtime_error("adam state: write failed");
+    });
+  });
+  EXPECT_EQ(what, path + ": adam state: write failed");
+  EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
+  EXPECT_EQ(read_text_frame(path), "the last good state");
+}
+
 TEST(FramedFile, AFailedWriteLeavesThePreviousFileWholeAndSaysWhy) {
   const std::string path = temp_path("kept.bin");
   write_text_frame(path, "the last good state");
@@ -209,6 +223,7 @@ TEST(FramedFile, AFailedWriteLeavesThePreviousFileWholeAndSaysWhy) {
   ::setrlimit(RLIMIT_FSIZE, &limit);
   std::signal(SIGXFSZ, on_xfsz);
   EXPECT_NE(error.find(path + ": write failed"), std::string::npos) << "error: '" << error << "'";
+  EXPECT_FALSE(std::filesystem::exists(path + ".tmp")) << "the part-written file stays";
   EXPECT_EQ(read_text_frame(path), "the last good state");
 }
 

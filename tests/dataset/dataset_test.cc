@@ -106,6 +106,7 @@ TEST_F(DatasetTest, AFailedWriteLeavesThePreviousDatasetWholeAndSaysWhy) {
   ::setrlimit(RLIMIT_FSIZE, &limit);
   std::signal(SIGXFSZ, on_xfsz);
   EXPECT_NE(error.find("dataset " + path + ": "), std::string::npos) << "error: '" << error << "'";
+  EXPECT_FALSE(fs::exists(path + ".tmp")) << "the part-written file stays, holding the space a full disk lacks";
   expect_same(read_d4rl(path, 2, 1), before);
 }
 

@@ -263,13 +263,15 @@ TEST(ReplayServer, ALearnerBackUnderANewRoutingIdDropsItsPredecessorsRequests) {
   for (uint64_t id = 1; id <= 4; ++id) before->send(sample_request(id, 8));
   ASSERT_TRUE(eventually(*server, [](const ReplayServerStats& st) { return st.queued_requests == 4; }));
   before.reset();
+  // Its connection closes asynchronously: the replay may see the new one's Hello first, and a later one then.
   Peer after(context, server->learner_endpoint(), "learner/2");
-  bool accepted = false;
-  for (int i = 0; i < 100 && !accepted; ++i) {
+  bool alone = false;
+  for (int i = 0; i < 100 && !alone; ++i) {
     after.send(hello(wire::ROLE_LEARNER, "learner", 2));
-    accepted = after.hello_reply().accepted();
+    ASSERT_TRUE(after.hello_reply().accepted());
+    alone = eventually(*server, [](const ReplayServerStats& st) { return st.learners == 1; }, 20ms);
   }
-  ASSERT_TRUE(accepted);
+  ASSERT_TRUE(alone) << "the departed learner was never forgotten";
   after.send(sample_request(11, 8));
   actor.send(transitions(1, numbered(0, 20)));
   ASSERT_TRUE(actor.ack().accepted());
