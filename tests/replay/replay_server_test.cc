@@ -263,21 +263,26 @@ TEST(ReplayServer, ALearnerBackUnderANewRoutingIdDropsItsPredecessorsRequests) {
   for (uint64_t id = 1; id <= 4; ++id) before->send(sample_request(id, 8));
   ASSERT_TRUE(eventually(*server, [](const ReplayServerStats& st) { return st.queued_requests == 4; }));
   before.reset();
-  // Its connection closes asynchronously: the replay may see the new one's Hello first, and a later one then.
+  // Its connection closes asynchronously: the replay may see the new one's Hello first, and a later one then. Each
+  // round adds a request, so stats showing it are stats from after that round's Hello.
   Peer after(context, server->learner_endpoint(), "learner/2");
+  uint64_t rounds = 0;
   bool alone = false;
-  for (int i = 0; i < 100 && !alone; ++i) {
+  while (rounds < 50 && !alone) {
     after.send(hello(wire::ROLE_LEARNER, "learner", 2));
     ASSERT_TRUE(after.hello_reply().accepted());
-    alone = eventually(*server, [](const ReplayServerStats& st) { return st.learners == 1; }, 20ms);
+    after.send(sample_request(11 + rounds, 8));
+    const uint64_t queued = 4 + ++rounds;
+    ASSERT_TRUE(eventually(*server, [&](const ReplayServerStats& st) { return st.queued_requests == queued; }));
+    alone = server->stats().learners == 1;
+    if (!alone) std::this_thread::sleep_for(10ms);
   }
   ASSERT_TRUE(alone) << "the departed learner was never forgotten";
-  after.send(sample_request(11, 8));
   actor.send(transitions(1, numbered(0, 20)));
   ASSERT_TRUE(actor.ack().accepted());
-  EXPECT_EQ(after.sample_reply().request_id(), 11u);
+  for (uint64_t r = 0; r < rounds; ++r) EXPECT_EQ(after.sample_reply().request_id(), 11 + r);
   EXPECT_TRUE(eventually(*server, [](const ReplayServerStats& st) { return st.queued_requests == 0; }));
-  EXPECT_EQ(server->stats().sampled, 8u) << "the departed learner's requests were served";
+  EXPECT_EQ(server->stats().sampled, 8 * rounds) << "the departed learner's requests were served";
   EXPECT_EQ(server->stats().learners, 1u);
 }
 
@@ -702,7 +707,8 @@ TEST(ReplayServer, RefusesAPeerIdAnotherConnectedActorHoldsUntilItsConnectionIsG
   EXPECT_TRUE(first->hello_reply().accepted()) << "the probe of its connection: the HelloReply it had";
   first->send(transitions(1, numbered(0, 10)));
   EXPECT_TRUE(first->ack().accepted()) << "the holder is served on";
-  EXPECT_EQ(server->stats().refusals[Refusal::kIncompatible], 1u);
+  EXPECT_TRUE(
+      eventually(*server, [](const ReplayServerStats& st) { return st.refusals[Refusal::kIncompatible] == 1; }));
 
   first.reset();  // its process is gone: the connection closes
   bool accepted = false;
@@ -775,10 +781,10 @@ TEST(ReplayServer, AnswersWhileAPeriodicSnapshotIsWrittenAndItsFinalOneStopsIt) 
   EXPECT_TRUE(s.actor.ack().accepted());
   s.learner.send(sample_request(1, 8));
   EXPECT_EQ(s.learner.sample_reply().count(), 8u);
+  EXPECT_TRUE(eventually(*s.server, [](const ReplayServerStats& st) { return st.size == 40; }));
   ReplayServerStats st = s.server->stats();
   EXPECT_TRUE(st.snapshot_running);
   EXPECT_EQ(st.snapshots, 0u);
-  EXPECT_EQ(st.size, 40);
 
   std::filesystem::remove(c.snapshot_path + ".tmp");  // the held child keeps waiting on the unlinked FIFO
   s.server.stop();
@@ -795,7 +801,8 @@ TEST(ReplayServer, APeriodicSnapshotHoldsTheStoredTransitionsAndAFailedOneIsLogg
   const auto dir = std::filesystem::temp_directory_path() / ("es_replay_periodic_" + std::to_string(::getpid()));
   const ReplayServerConfig c = snapshotting_config(dir, 0.05);
   std::ostringstream log_text;
-  auto log = std::make_shared<spdlog::logger>("replay-test", std::make_shared<spdlog::sinks::ostream_sink_mt>(log_text));
+  auto sink = std::make_shared<spdlog::sinks::ostream_sink_mt>(log_text);
+  auto log = std::make_shared<spdlog::logger>("replay-test", sink);
   zmq::context_t context(1);
   RunningServer server(c, log);
   Peer actor(context, server->actor_endpoint(), "actor-0");
@@ -803,16 +810,21 @@ TEST(ReplayServer, APeriodicSnapshotHoldsTheStoredTransitionsAndAFailedOneIsLogg
   ASSERT_TRUE(actor.hello_reply().accepted());
   for (int q = 1; q <= 3; ++q) actor.send(transitions(q, numbered(10 * q, 10)));
   for (int q = 1; q <= 3; ++q) ASSERT_TRUE(actor.ack().accepted());
+  // Published stats may lag one snapshot, and one may have begun before the 30 were stored: three more are past it.
   const uint64_t before = server->stats().snapshots;
-  ASSERT_TRUE(eventually(*server, [&](const ReplayServerStats& st) { return st.snapshots >= before + 2; }, 10s));
+  ASSERT_TRUE(eventually(*server, [&](const ReplayServerStats& st) { return st.snapshots >= before + 3; }, 10s));
   EXPECT_EQ(read_snapshot(c.snapshot_path, c.shape).buffer.size(), 30) << "a snapshot begun after the 30 were stored";
 
-  std::filesystem::remove_all(dir);  // the next snapshots cannot open their file
+  // The next snapshots cannot open their file. A child may be writing in it meanwhile, so it can take tries.
+  std::error_code ec;
+  for (int i = 0; i < 1000 && std::filesystem::exists(dir); ++i) std::filesystem::remove_all(dir, ec);
+  ASSERT_FALSE(std::filesystem::exists(dir)) << ec.message();
   ASSERT_TRUE(eventually(*server, [](const ReplayServerStats& st) { return st.failed_snapshots >= 1; }, 10s));
   actor.send(transitions(4, numbered(40, 10)));
   EXPECT_TRUE(actor.ack().accepted()) << "the replay serves on after a failed snapshot";
   server.stop();
-  EXPECT_NE(log_text.str().find("periodic snapshot failed: " + c.snapshot_path + ": cannot open"), std::string::npos)
+  // Which step fails depends on where the child was when its directory went: opening, syncing or renaming.
+  EXPECT_NE(log_text.str().find("periodic snapshot failed: " + c.snapshot_path + ": "), std::string::npos)
       << log_text.str();
 }
 
