@@ -110,14 +110,20 @@ std::string BinaryReader::string(const char* what, size_t max_size) {
   return s;
 }
 
-void remove_part_written(const std::string& tmp) noexcept {
-  std::error_code ec;
-  std::filesystem::remove(tmp, ec);
+void write_beside(const std::string& path, const std::function<void(const std::string& tmp)>& write) {
+  const std::string tmp = path + ".tmp";
+  try {
+    write(tmp);
+  } catch (...) {
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);
+    throw;
+  }
+  replace_file(tmp, path);
 }
 
 void write_file_whole(const std::string& path, const std::function<void(std::ostream&)>& write) {
-  const std::string tmp = path + ".tmp";
-  try {
+  write_beside(path, [&](const std::string& tmp) {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) throw std::runtime_error(path + ": cannot open " + tmp + " for writing: " + std::strerror(errno));
     try {
@@ -127,11 +133,7 @@ void write_file_whole(const std::string& path, const std::function<void(std::ost
     }
     out.flush();
     if (!out) throw std::runtime_error(path + ": write failed (disk full?)");
-  } catch (...) {
-    remove_part_written(tmp);
-    throw;
-  }
-  replace_file(tmp, path);
+  });
 }
 
 void write_framed_file(const std::string& path, std::string_view magic, uint32_t version,

@@ -71,8 +71,10 @@ void replace_file(const std::string& tmp, const std::string& path);
 // Writes what `write` puts into the stream to path, atomically: beside it, then replace_file. Throws naming path
 // when the write fails (a full disk), leaving path as it was and removing what it had written beside it.
 void write_file_whole(const std::string& path, const std::function<void(std::ostream&)>& write);
-// Removes a file written part way before its write failed: on a full disk it holds the space that is missing.
-void remove_part_written(const std::string& tmp) noexcept;
+// The same for a writer of its own (HDF5's): `write` creates the file it is given, path + ".tmp", throwing on any
+// failure; it is then put in path's place (replace_file), or, after a failure, removed (on a full disk it holds
+// the space that is missing).
+void write_beside(const std::string& path, const std::function<void(const std::string& tmp)>& write);
 // Writes one frame to path, atomically (write_file_whole): what write_payload puts through its writer goes to the
 // file as it comes, its CRC taken on the way, and the header's size and CRC are filled in after it.
 void write_framed_file(const std::string& path, std::string_view magic, uint32_t version,

@@ -371,16 +371,11 @@ bool ReplayServer::connected(Side& side, const std::string& rid) {
   side.socket.set(zmq::sockopt::router_mandatory, 1);
   bool up = true;
   try {
-    wire::Envelope probe;
-    wire::HelloReply* reply = probe.mutable_hello_reply();
-    reply->set_accepted(true);
-    *reply->mutable_server() = mine_;
-    wire::send_to(side.socket, rid, probe, zmq::send_flags::dontwait);  // false (a full queue): connected
+    reply_hello(side, rid, "");  // a full queue (nothing sent) still means connected
   } catch (const zmq::error_t& e) {
     up = e.num() != EHOSTUNREACH;
   }
   side.socket.set(zmq::sockopt::router_mandatory, 0);
-  side.unread = true;
   return up;
 }
 

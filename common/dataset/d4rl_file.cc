@@ -212,8 +212,7 @@ void write_d4rl(const std::string& path, const D4rlData& d) {
   if (!sizes_agree) throw std::invalid_argument("dataset " + path + ": arrays of different row counts");
   silence_hdf5();
   // Written beside the target and put in its place, so a reader never sees half a file.
-  const std::string tmp = path + ".tmp";
-  try {
+  write_beside(path, [&](const std::string& tmp) {
     Handle file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
     if (!file.ok()) throw std::runtime_error("dataset " + path + ": cannot create " + tmp);
     {  // every object of the file closed before it, so that its own close is the last write
@@ -248,11 +247,7 @@ void write_d4rl(const std::string& path, const D4rlData& d) {
     }
     if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0 || !file.close())
       throw std::runtime_error("dataset " + path + ": cannot write " + tmp + " to its end (disk full?)");
-  } catch (...) {
-    remove_part_written(tmp);
-    throw;
-  }
-  replace_file(tmp, path);
+  });
 }
 
 }  // namespace es::dataset
