@@ -1,6 +1,6 @@
 // es-actor: one actor of a distributed run. It steps its own env (or --envs of them in turn) with the newest weights
-// es-learner published and sends its transitions to es-replay, until SIGTERM (or --max-steps), then hands over
-// the last of them for up to --drain-timeout. It takes the same training flags as every process of the run
+// es-learner published and sends its transitions to es-replay, until SIGTERM, --max-steps or the replay's word that
+// the learner finished the run, then hands over the last of them for up to --drain-timeout. It takes the same training flags as every process of the run
 // (es-launch passes them all alike) and uses those that concern acting: env, model, seed and exploration noise.
 // Its policy's shape comes with the weights, so it needs no --hidden.
 //
@@ -39,7 +39,7 @@ struct ActorFlags {
   // per round instead of once per env step.
   int envs = 1;
   int64_t max_steps = 0;
-  // Short, since an actor stopped after its learner would wait it out: the limiter holds its last batches then.
+  // Short, since an actor stopped while its learner is away would wait it out: the limiter holds its last batches.
   double drain_timeout_s = 2;
   double replay_timeout_s = 5;
   // 0: wait for es-replay and es-learner for as long as it takes (an actor may start before them).
@@ -70,8 +70,8 @@ void add_actor_flags(CLI::App& app, ActorFlags& f) {
   app.add_option("--max-steps", f.max_steps, "Stop after this many env steps (0: run until SIGTERM)")
       ->capture_default_str()->check(es::non_negative());
   app.add_option("--drain-timeout", f.drain_timeout_s,
-                 "Seconds to go on sending the last transitions, and waiting for their acks, on SIGTERM or after "
-                 "--max-steps")
+                 "Seconds to go on sending the last transitions, and waiting for their acks, on SIGTERM, after "
+                 "--max-steps or at the end of the run")
       ->capture_default_str()->check(es::non_negative());
   app.add_option("--replay-timeout", f.replay_timeout_s, "Seconds without an ack before the replay is presumed gone")
       ->capture_default_str()->check(es::positive());
@@ -124,9 +124,10 @@ int main(int argc, char** argv) {
     log->info("{} on {}: transitions to es-replay at {}, weights from es-learner at {}", peer_id, config.env,
               flags.replay, flags.learner);
     sink.connect(flags.connect_timeout_s);
-    es::wait_patiently([&] { return weights.wait_first(0.1); }, "weights from es-learner at " + flags.learner,
-                       flags.connect_timeout_s, stop, *log);
-    if (stop.load()) return 0;
+    es::wait_patiently([&] { return sink.run_finished() || weights.wait_first(0.1); },
+                       "weights from es-learner at " + flags.learner, flags.connect_timeout_s, stop, *log);
+    if (sink.run_finished()) log->info("the run is finished (es-replay says so): nothing to do");
+    if (stop.load() || sink.run_finished()) return 0;
 
     es::ExplorationConfig exploration = config.exploration;
     exploration.start_steps = 0;  // random until trained weights arrive (see the top of this file)
@@ -146,13 +147,17 @@ int main(int argc, char** argv) {
     };
     const auto status_every = std::chrono::duration<double>(flags.status_every_s);
     auto next_status = std::chrono::steady_clock::now() + status_every;
-    while (!stop.load(std::memory_order_relaxed) && (flags.max_steps == 0 || actor.steps() < flags.max_steps)) {
+    const auto go_on = [&] {
+      return !stop.load(std::memory_order_relaxed) && !sink.run_finished() &&
+             (flags.max_steps == 0 || actor.steps() < flags.max_steps);
+    };
+    while (go_on()) {
       // New weights are taken between batches only: every batch then acts with the one version it reports, and
       // the SUB socket is checked once per batch rather than once per env step (each check is a few syscalls).
       if (actor.between_batches()) {
         // Under backpressure, wait before acting rather than after: the batch then acts with the newest weights.
         sink.wait_for_room();
-        if (stop.load()) break;
+        if (!go_on()) break;
         weights.poll();
         if (weights.learner_updates() > 0 && actor.sync(weights)) sink.set_policy_version(actor.policy_version());
       }
@@ -165,11 +170,12 @@ int main(int argc, char** argv) {
         next_status += std::chrono::duration_cast<std::chrono::steady_clock::duration>(status_every);
       }
     }
-    // Hand over the rest and wait for its acks, for --drain-timeout at most: after --max-steps, and on SIGTERM
-    // too (the sink goes on waiting for that long after a stop).
+    // Hand over the rest and wait for its acks, for --drain-timeout at most: after --max-steps, at the end of the
+    // run, and on SIGTERM too (the sink goes on waiting for that long after a stop).
     actor.flush(sink);
     sink.drain(flags.drain_timeout_s);
     status();
+    if (sink.run_finished()) log->info("stopped: the run is finished");
     return 0;
   } catch (const std::exception& e) {
     es::print_error("es-actor", e.what());

@@ -111,6 +111,7 @@ ReplayConnection::Event ReplayConnection::on_hello_reply(const wire::HelloReply&
     }
     return Event::kNothing;
   }
+  run_finished_ = reply.run_finished();
   if (state_ == State::kSession) return Event::kNothing;  // the answer to a Hello said twice
   state_ = State::kSession;
   const uint64_t incarnation = reply.server().incarnation();

@@ -45,6 +45,8 @@ class ReplayConnection {
   // then does silence mean trouble). Throws std::runtime_error, naming the reason, when the replay refuses Hello.
   Event receive(double timeout_s, bool awaiting, wire::Envelope* out);
   bool in_session() const { return state_ == State::kSession; }
+  // An accepted HelloReply said the run is finished (a learner said RunFinished).
+  bool run_finished() const { return run_finished_; }
   // Sends a message of the session without blocking; false (and a new handshake) when the replay is unreachable.
   bool send(const wire::Envelope& envelope);
 
@@ -69,6 +71,7 @@ class ReplayConnection {
   std::optional<uint64_t> replay_incarnation_;
   Clock::time_point next_hello_{};
   Clock::time_point last_activity_;  // the newest message sent or received
+  bool run_finished_ = false;
   bool holding_ = false;  // a silence ended with the same replay answering: it holds us back, so probe quietly
   Clock::time_point next_in_use_warning_{};
 };

@@ -60,6 +60,8 @@ bool ReplaySink::pump(double timeout_s) {
 void ReplaySink::on_ack(const wire::InsertAck& ack) {
   const auto it = std::find_if(in_flight_.begin(), in_flight_.end(),
                                [&](const InFlight& f) { return f.sequence == ack.sequence(); });
+  if (ack.run_finished() && !run_finished_) log_->info("es-replay says the run is finished: a learner reached its end");
+  run_finished_ = run_finished_ || ack.run_finished();
   if (it == in_flight_.end()) return;  // a message already written off
   if (ack.accepted()) {
     ++counters_.acked;

@@ -82,6 +82,9 @@ class ReplaySink final : public TransitionSink {
   int64_t packed() const { return packed_batches_ > 0 ? message_.transitions().count() : 0; }
   // The window in force: options.window, or less after acks that the limiter held.
   int window() const { return window_; }
+  // The replay said a learner finished the run (in an ack or a HelloReply): the actor should stop, and drain()
+  // will not wait on the limiter.
+  bool run_finished() const { return run_finished_ || connection_.run_finished(); }
 
  private:
   // Handles at most one message arriving within timeout_s; false when none came.
@@ -111,6 +114,7 @@ class ReplaySink final : public TransitionSink {
   std::deque<InFlight> in_flight_;  // messages, in sequence order
   int in_flight_batches_ = 0;
   int window_;
+  bool run_finished_ = false;
   uint64_t next_sequence_ = 1;
   uint64_t policy_version_ = 0;
   int packed_batches_ = 0;  // batches in message_ waiting to be sent

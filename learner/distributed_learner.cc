@@ -158,10 +158,16 @@ void DistributedLearner::run(const std::atomic<bool>& stop) {
                evaluator_->skipped());
   fleet_row();
   save_checkpoint();
-  if (stop.load())
+  if (stop.load()) {
     log_->warn("interrupted at {} fleet env steps; resume with --resume {}", env_steps_, run_.root().string());
-  else
-    log_->info("done: {} fleet env steps, {} updates, last eval {:.1f}", env_steps_, agent_->updates(), last_eval_);
+    return;
+  }
+  // Once the checkpoint holds the end: an actor told to stop now leaves a run that a crash cannot take back.
+  wire::RunFinished done;
+  done.set_learner_updates(static_cast<uint64_t>(agent_->updates()));
+  done.set_env_steps(static_cast<uint64_t>(env_steps_));
+  source_->finish(done, fleet_.replay_timeout_s);
+  log_->info("done: {} fleet env steps, {} updates, last eval {:.1f}", env_steps_, agent_->updates(), last_eval_);
 }
 
 // es-learner's checkpoint parts: agent | fleet env steps | the replay's insert count they were counted to |

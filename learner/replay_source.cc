@@ -74,6 +74,31 @@ bool ReplaySource::next(int batch_size, TransitionBatch* out) {
   return got;
 }
 
+bool ReplaySource::finish(const wire::RunFinished& done, double timeout_s) {
+  wire::Envelope message;
+  *message.mutable_run_finished() = done;
+  const auto start = Clock::now();
+  bool sent = false;
+  while (seconds_since(start) < timeout_s) {
+    if (!sent) sent = connection_.send(message);
+    const auto event = connection_.receive(std::max(0.0, timeout_s - seconds_since(start)), sent, &reply_);
+    // A new Hello's answer: the replay may have restarted, or not seen the message; taking it twice is harmless.
+    if (event == ReplayConnection::Event::kFreshSession || event == ReplayConnection::Event::kResumedSession)
+      sent = false;
+    if (event != ReplayConnection::Event::kMessage) continue;
+    if (reply_.has_run_finished()) return true;
+    // Replies to the requests still in flight pass by; a refusal of the message comes as a SampleReply's error.
+    if (reply_.has_sample_reply() && reply_.sample_reply().request_id() == 0 && !reply_.sample_reply().error().empty()) {
+      log_->warn("es-replay at {} did not take the end of the run: {}", connection_.endpoint(),
+                 reply_.sample_reply().error());
+      return false;
+    }
+  }
+  log_->warn("es-replay at {} did not answer the end of the run within {:.0f} s: its actors are held until they "
+             "are stopped", connection_.endpoint(), timeout_s);
+  return false;
+}
+
 void ReplaySource::take_episodes(std::vector<wire::EpisodeStat>* out) {
   out->insert(out->end(), episodes_.begin(), episodes_.end());
   episodes_.clear();

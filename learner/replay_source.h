@@ -42,6 +42,9 @@ class ReplaySource final : public BatchSource {
   void take_episodes(std::vector<wire::EpisodeStat>* out);
   // Time next() spent waiting for replies, in all: the learner's idle time.
   double wait_s() const { return wait_s_; }
+  // Tells the replay the run is finished (RunFinished), so it stops holding its actors, and waits up to timeout_s
+  // for its answer; false (logged) when none came, or the replay does not take the message. No next() after it.
+  bool finish(const wire::RunFinished& done, double timeout_s);
 
  private:
   void top_up(int batch_size);

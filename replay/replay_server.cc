@@ -252,7 +252,7 @@ void ReplayServer::on_transitions(const std::string& rid, ActorRecord& actor, wi
     return;
   }
   // Inserts are stored in arrival order, so once one is held every later one queues behind it.
-  if (held_.empty() && state_.limiter.can_insert(state_.buffer.size())) {
+  if (held_.empty() && may_insert()) {
     store(rid, actor, msg, decoded_, /*held=*/false);
     return;
   }
@@ -288,6 +288,10 @@ void ReplayServer::on_learner_message(wire::Received& msg, Clock::time_point now
     if (reason.empty() && !learner && learners_.size() >= kMaxLearners)
       reason = "too many learners (" + std::to_string(kMaxLearners) + ")";
     if (reason.empty()) {
+      if (run_finished_ && !again)
+        log_->info("learner '{}' (incarnation {:x}) connected after the run finished: the run goes on, and inserts "
+                   "are rate-limited again", printable(hello.peer_id()), hello.incarnation());
+      run_finished_ = run_finished_ && again;
       LearnerRecord& l = learners_[rid];
       // A new incarnation starts with nothing queued: serve() drops the old one's requests without counting them.
       if (!again) l.queued = 0;
@@ -309,6 +313,10 @@ void ReplayServer::on_learner_message(wire::Received& msg, Clock::time_point now
   }
   if (envelope.has_sample_request()) {
     on_sample_request(rid, *learner, envelope.sample_request());
+    return;
+  }
+  if (envelope.has_run_finished()) {
+    on_run_finished(rid, *learner, envelope.run_finished());
     return;
   }
   const std::string error = "the learner socket does not take " + body_name(envelope);
@@ -334,6 +342,20 @@ void ReplayServer::on_sample_request(const std::string& rid, LearnerRecord& lear
   requests_.push_back({.routing_id = rid, .incarnation = learner.incarnation, .request_id = req.request_id(),
                        .batch_size = static_cast<int>(batch)});
   ++learner.queued;
+}
+
+// The requests the finished learner left queued are dropped: served, they would count as sampled by nobody, and
+// a resumed run's limiter would start that far behind.
+void ReplayServer::on_run_finished(const std::string& rid, LearnerRecord& learner, const wire::RunFinished& done) {
+  std::erase_if(requests_, [&](const QueuedRequest& r) { return r.routing_id == rid; });
+  learner.queued = 0;
+  if (!run_finished_)
+    log_->info("learner '{}' finished the run at {} updates and {} fleet env steps: inserts are no longer held, and "
+               "actors are told to stop", printable(learner.peer_id), done.learner_updates(), done.env_steps());
+  run_finished_ = true;
+  wire::Envelope echo;
+  *echo.mutable_run_finished() = done;
+  send(learner_side_, rid, echo);
 }
 
 std::string ReplayServer::check_hello(const wire::Hello& hello, wire::Role role) const {
@@ -394,6 +416,7 @@ void ReplayServer::reply_hello(Side& side, const std::string& rid, const std::st
   reply->set_accepted(reason.empty());
   reply->set_reason(reason);
   *reply->mutable_server() = mine_;
+  reply->set_run_finished(run_finished_);
   send(side, rid, envelope);
 }
 
@@ -405,7 +428,7 @@ void ReplayServer::send(Side& side, const std::string& rid, const wire::Envelope
 void ReplayServer::make_progress(Clock::time_point now) {
   for (bool moved = true; moved;) {
     moved = false;
-    if (!held_.empty() && state_.limiter.can_insert(state_.buffer.size())) {
+    if (!held_.empty() && may_insert()) {
       HeldInsert h = std::move(held_.front());
       held_.pop_front();
       held_bytes_ -= h.bytes;
@@ -424,6 +447,10 @@ void ReplayServer::make_progress(Clock::time_point now) {
   }
   account_wait(!held_.empty(), inserts_held_since_, state_.insert_wait_s, now);
   account_wait(!requests_.empty(), requests_held_since_, state_.sample_wait_s, now);
+}
+
+bool ReplayServer::may_insert() const {
+  return run_finished_ || state_.limiter.can_insert(state_.buffer.size());
 }
 
 void ReplayServer::store(const std::string& rid, ActorRecord& actor, const wire::Transitions& meta,
@@ -474,6 +501,7 @@ void ReplayServer::ack(const std::string& rid, uint64_t sequence, const std::str
   a->set_accepted(error.empty());
   a->set_error(error);
   a->set_held(held);
+  a->set_run_finished(run_finished_);
   send(actor_side_, rid, ack_);
 }
 
@@ -497,10 +525,10 @@ void ReplayServer::periodic(Clock::time_point now) {
   if (now >= next_status_) {
     next_status_ = now + kStatusEvery;
     log_->info("size {}/{}, inserted {}, sampled {}, held {} inserts and {} requests, {} actors, {} learners, "
-               "refused {}, lost batches {}",
+               "refused {}, lost batches {}{}",
                state_.buffer.size(), state_.buffer.capacity(), state_.buffer.total_added(), state_.sampled,
                held_.size(), requests_.size(), state_.actors.size(), learners_.size(), state_.refusals.total,
-               state_.actors.lost_batches());
+               state_.actors.lost_batches(), run_finished_ ? "; the run is finished" : "");
   }
   if (auto outcome = background_.poll()) record_snapshot(*outcome);
   if (!config_.snapshot_path.empty() && config_.snapshot_every_s > 0 && now >= next_snapshot_) {
@@ -573,6 +601,7 @@ void ReplayServer::publish_stats(Clock::time_point now) {
       .failed_snapshots = failed_snapshots_,
       .last_snapshot_s = last_snapshot_s_,
       .snapshot_running = background_.running(),
+      .run_finished = run_finished_,
   };
 }
 

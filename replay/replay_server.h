@@ -1,7 +1,8 @@
 #pragma once
 // es-replay's server: a ring buffer behind two ZeroMQ ROUTER sockets, one for actors (Hello, then Transitions,
 // each acknowledged once stored) and one for learners (Hello, then pipelined SampleRequests, answered in order
-// when the rate limiter allows). docs/protocol.md is the contract. Everything runs on the thread that calls run();
+// when the rate limiter allows, and RunFinished at the end of a run: from then on inserts are stored unheld and
+// every reply to an actor tells it to stop). docs/protocol.md is the contract. Everything runs on the thread that calls run();
 // only stats() may be called from other threads. Every queue is bounded, and malformed input is refused, counted
 // and answered where the peer is known, never fatal.
 
@@ -59,6 +60,7 @@ struct ReplayServerStats {
   uint64_t failed_snapshots = 0;  // periodic ones that failed (logged; the previous file stays whole)
   double last_snapshot_s = 0;     // how long the last one took
   bool snapshot_running = false;  // a periodic one is being written in the background
+  bool run_finished = false;      // a learner said RunFinished, and no learner of another incarnation said Hello since
 };
 
 class ReplayServer {
@@ -114,6 +116,7 @@ class ReplayServer {
   void on_transitions(const std::string& routing_id, ActorRecord& actor, wire::Transitions& msg);
   void on_learner_message(wire::Received& msg, std::chrono::steady_clock::time_point now);
   void on_sample_request(const std::string& routing_id, LearnerRecord& learner, const wire::SampleRequest& req);
+  void on_run_finished(const std::string& routing_id, LearnerRecord& learner, const wire::RunFinished& done);
   // Checks a Hello for this socket's role; empty when it may connect.
   std::string check_hello(const wire::Hello& hello, wire::Role role) const;
   // Empty unless another connected actor holds peer_id (then the refusal's reason).
@@ -126,6 +129,8 @@ class ReplayServer {
 
   // Stores what the limiter allows and serves what it allows, alternately, until neither can move.
   void make_progress(std::chrono::steady_clock::time_point now);
+  // Whether an insert may land now: the limiter allows it, or the run is finished (no learner will sample).
+  bool may_insert() const;
   void store(const std::string& routing_id, ActorRecord& actor, const wire::Transitions& meta,
              const TransitionBatch& batch, bool held);
   void serve(const QueuedRequest& request, std::chrono::steady_clock::time_point now);
@@ -158,6 +163,7 @@ class ReplayServer {
   size_t held_bytes_ = 0;
   std::deque<QueuedRequest> requests_;
   std::optional<std::chrono::steady_clock::time_point> inserts_held_since_, requests_held_since_;
+  bool run_finished_ = false;
 
   // Reused across messages, so the steady state allocates little.
   TransitionBatch decoded_, sampled_;

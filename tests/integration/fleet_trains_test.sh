@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # (a) A whole run through es-launch on loopback: es-replay, es-learner and 2 es-actors train briefly; transitions
 # from every actor arrive, the learner updates, the actors' policy versions advance, and es-launch stops every
-# process and exits with the learner's status.
+# process and exits with the learner's status. At the end the replay tells the actors the run is finished: they
+# stop by themselves with every batch stored, so the final snapshot holds every env step they took.
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 run=$tmp/run
@@ -31,6 +32,7 @@ awk -F, 'NR > 1 && $4 == 2 { found = 1 } END { exit !found }' "$run/fleet.csv" |
   fail "fleet.csv never saw 2 actors connected"
 ok "fleet.csv saw both actors and $steps env steps"
 
+taken=0
 for i in 0 1; do
   # What the replay reported of this actor to the learner, last: transitions stored and the policy version used.
   line=$(grep "actor-$i: " "$run/log.txt" | tail -n 1)
@@ -41,5 +43,13 @@ for i in 0 1; do
   acked=$(actor_acked "$run/logs/actor-$i.log")
   [ "$acked" -gt 0 ] || fail "actor-$i had no batch acknowledged"
   ok "actor-$i: $stored transitions stored, $acked batches acked, last acting with weights version $version"
+  grep -q "stopped: the run is finished" "$run/logs/actor-$i.log" || fail "actor-$i was not told the run finished"
+  last=$(grep ' env steps, ' "$run/logs/actor-$i.log" | tail -n 1)
+  grep -q ' 0 dropped, 0 unconfirmed' <<<"$last" || fail "actor-$i left batches unstored: '$last'"
+  taken=$((taken + $(sed -E 's/.*\] ([0-9]+) env steps, .*/\1/' <<<"$last")))
 done
+ok "both actors stopped at the end of the run with every batch acknowledged"
+snapped=$(grep -o 'snapshot of [0-9]* transitions' "$run/logs/replay.log" | tail -n 1 | grep -o '[0-9]*')
+[ "${snapped:-0}" = "$taken" ] || fail "the final snapshot holds ${snapped:-no} transitions; the actors took $taken steps"
+ok "the final snapshot holds all $taken env steps the actors took"
 echo "PASS"

@@ -119,32 +119,39 @@ std::vector<wire::EpisodeStat> sample_episodes(ReplaySource& source, int batch, 
   return episodes;
 }
 
-TEST(ReplaySink, AFullWindowBlocksAddUntilStoppedAndEachStoredBatchIsAcked) {
+// An actor with a window of 2 batches of 8, full of batches the limiter holds: it lets inserts through up to 17
+// transitions, so of the 5 batches sent 3 are stored and 2 held.
+struct HeldActor {
   ServerThread replay;
   zmq::context_t context;
   std::atomic<bool> stop{false};
-  ReplaySink sink(context, replay.actors(), identity(wire::ROLE_ACTOR, "actor-0"),
-                  {.window = 2, .max_transitions_per_message = 8}, quiet_log(), stop);
-  sink.connect();
-  ASSERT_EQ(sink.counters().sent, 0);
-  // 3 batches of 8 are stored (the limiter lets inserts through up to 17 transitions), the next 2 are held and
-  // fill the window, so the 6th add() blocks until stop.
-  for (int i = 0; i < 5; ++i) sink.add(batch_of(8));
-  const ReplayServerStats held = replay.wait_for([](const auto& s) { return s.held_inserts == 2; });
+  ReplaySink sink{context, replay.actors(), identity(wire::ROLE_ACTOR, "actor-0"),
+                  {.window = 2, .max_transitions_per_message = 8}, quiet_log(), stop};
+  HeldActor() {
+    sink.connect();
+    for (int i = 0; i < 5; ++i) sink.add(batch_of(8));
+    replay.wait_for([](const auto& s) { return s.held_inserts == 2; });
+  }
+};
+
+TEST(ReplaySink, AFullWindowBlocksAddUntilStoppedAndEachStoredBatchIsAcked) {
+  HeldActor a;
+  const ReplayServerStats held = a.replay.server().stats();
   EXPECT_EQ(held.inserted, 24);
   EXPECT_EQ(held.held_inserts, 2u);
   std::thread stopper([&] {
     std::this_thread::sleep_for(300ms);
-    stop = true;
+    a.stop = true;
   });
-  sink.add(batch_of(8));
+  a.sink.add(batch_of(8));  // the window is full: it blocks until stop
   stopper.join();
-  EXPECT_EQ(sink.counters().sent, 5);
-  EXPECT_EQ(sink.counters().acked, 3);
-  EXPECT_EQ(sink.counters().transitions_acked, 24);
-  EXPECT_EQ(sink.counters().dropped, 1);
-  EXPECT_EQ(sink.in_flight(), 2);
-  EXPECT_GE(sink.counters().ack_wait_s, 0.25);
+  const ReplaySinkCounters& c = a.sink.counters();
+  EXPECT_EQ(c.sent, 5);
+  EXPECT_EQ(c.acked, 3);
+  EXPECT_EQ(c.transitions_acked, 24);
+  EXPECT_EQ(c.dropped, 1);
+  EXPECT_EQ(a.sink.in_flight(), 2);
+  EXPECT_GE(c.ack_wait_s, 0.25);
 }
 
 TEST(ReplaySink, RefusedHelloThrowsNamingTheMismatch) {
@@ -230,6 +237,38 @@ TEST(ReplaySource, KeepsPrefetchRequestsInFlightAndServesBatches) {
   EXPECT_EQ(episodes[0].length(), 10u);
   EXPECT_DOUBLE_EQ(episodes[0].episode_return(), 10.0);
   EXPECT_FALSE(episodes[0].terminated());
+}
+
+TEST(ReplaySource, FinishingTheRunLetsAHeldActorDrainAtOnceAndTellsItToStop) {
+  HeldActor a;  // nothing samples
+  EXPECT_FALSE(a.sink.run_finished());
+  ReplaySource source(a.context, a.replay.learners(), identity(wire::ROLE_LEARNER, "learner"), {}, quiet_log());
+  wire::RunFinished done;
+  done.set_learner_updates(12);
+  EXPECT_TRUE(source.finish(done, 3.0)) << "the replay answers it";
+  EXPECT_TRUE(a.replay.wait_for([](const auto& s) { return s.run_finished; }).run_finished);
+  const auto start = std::chrono::steady_clock::now();
+  a.sink.drain(3.0);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 1.0)
+      << "the drain waits on no limiter";
+  EXPECT_EQ(a.sink.counters().acked, 5);
+  EXPECT_EQ(a.sink.counters().unconfirmed, 0);
+  EXPECT_TRUE(a.sink.run_finished()) << "the acks said so";
+  EXPECT_EQ(a.replay.wait_for([](const auto& s) { return s.inserted == 40; }).inserted, 40);
+
+  ReplaySink late(a.context, a.replay.actors(), identity(wire::ROLE_ACTOR, "actor-1"), {}, quiet_log(), a.stop);
+  late.connect();
+  EXPECT_TRUE(late.run_finished()) << "the HelloReply says so to an actor that comes after the end";
+}
+
+TEST(ReplaySource, FinishGivesUpAfterItsTimeoutWithoutAReplay) {
+  zmq::context_t context;
+  ReplaySource source(context, endpoint(random_port()), identity(wire::ROLE_LEARNER, "learner"), {}, quiet_log());
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_FALSE(source.finish(wire::RunFinished{}, 0.5));
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_GE(took, 0.5);
+  EXPECT_LT(took, 2.0);
 }
 
 TEST(ReplaySink, PacksBatchesWhileTheReplayTakesThemAsTheyComeAndStartsAMessageForEachPolicyVersion) {

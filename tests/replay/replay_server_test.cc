@@ -90,6 +90,7 @@ class Peer {
   wire::HelloReply hello_reply() { return next(&wire::Envelope::has_hello_reply).hello_reply(); }
   wire::InsertAck ack() { return next(&wire::Envelope::has_insert_ack).insert_ack(); }
   wire::SampleReply sample_reply() { return next(&wire::Envelope::has_sample_reply).sample_reply(); }
+  wire::RunFinished run_finished() { return next(&wire::Envelope::has_run_finished).run_finished(); }
 
  private:
   wire::Envelope next(bool (wire::Envelope::*has)() const) {
@@ -342,6 +343,75 @@ TEST(ReplayServer, HoldsSamplesUntilTheMinSizeThenKeepsTheRatio) {
   const ReplayServerStats s = c.server->stats();
   EXPECT_GT(s.insert_wait_s, 0.1);
   EXPECT_GT(s.sample_wait_s, 0.1);
+}
+
+wire::Envelope run_finished(uint64_t updates, uint64_t env_steps) {
+  wire::Envelope e;
+  e.mutable_run_finished()->set_learner_updates(updates);
+  e.mutable_run_finished()->set_env_steps(env_steps);
+  return e;
+}
+
+TEST(ReplayServer, AtTheEndOfARunHeldInsertsLandAndActorsAreToldToStopUntilALearnerOfAnotherIncarnationSaysHello) {
+  // 1 sample per insert, error buffer 16: inserts land while diff <= 17, so from 0 batches of 8 land at 0, 8, 16.
+  Connected c(config(/*min_size=*/1, /*samples_per_insert=*/1, /*error_buffer=*/16));
+  for (int s = 1; s <= 4; ++s) c.actor.send(transitions(s, numbered(8 * s, 8)));
+  for (int s = 1; s <= 3; ++s) {
+    const wire::InsertAck ack = c.actor.ack();
+    EXPECT_TRUE(ack.accepted());
+    EXPECT_FALSE(ack.run_finished());
+  }
+  ASSERT_TRUE(eventually(*c.server, [](const ReplayServerStats& s) { return s.held_inserts == 1; }));
+  EXPECT_FALSE(c.server->stats().run_finished);
+
+  c.learner.send(run_finished(7, 24));
+  const wire::RunFinished echo = c.learner.run_finished();
+  EXPECT_EQ(echo.learner_updates(), 7u) << "the answer is the message taken in";
+  EXPECT_EQ(echo.env_steps(), 24u);
+  const wire::InsertAck landed = c.actor.ack();
+  EXPECT_EQ(landed.sequence(), 4u);
+  EXPECT_TRUE(landed.accepted());
+  EXPECT_TRUE(landed.held());
+  EXPECT_TRUE(landed.run_finished()) << "its ack tells the actor to stop";
+  for (int s = 5; s <= 7; ++s) c.actor.send(transitions(s, numbered(8 * s, 8)));  // far past the limiter's window
+  for (int s = 5; s <= 7; ++s) {
+    const wire::InsertAck ack = c.actor.ack();
+    EXPECT_TRUE(ack.accepted());
+    EXPECT_FALSE(ack.held()) << "no learner will sample: nothing is held";
+    EXPECT_TRUE(ack.run_finished());
+  }
+  EXPECT_TRUE(eventually(*c.server, [](const ReplayServerStats& s) { return s.inserted == 56 && s.run_finished; }));
+  Peer late(c.context, c.server->actor_endpoint(), "actor-1");
+  late.send(hello(wire::ROLE_ACTOR, "actor-1"));
+  const wire::HelloReply late_reply = late.hello_reply();
+  EXPECT_TRUE(late_reply.accepted());
+  EXPECT_TRUE(late_reply.run_finished()) << "an actor that joins now has nothing to do";
+
+  c.learner.send(hello(wire::ROLE_LEARNER, "learner-0", 1));  // the same learner again, after a silence
+  EXPECT_TRUE(c.learner.hello_reply().accepted());
+  c.actor.send(transitions(8, numbered(64, 8)));
+  EXPECT_TRUE(c.actor.ack().run_finished()) << "the learner that finished is no resumed run";
+
+  Peer resumed(c.context, c.server->learner_endpoint(), "learner-0/2");
+  resumed.send(hello(wire::ROLE_LEARNER, "learner-0", 2));
+  EXPECT_TRUE(resumed.hello_reply().accepted());
+  c.actor.send(transitions(9, numbered(72, 8)));
+  EXPECT_FALSE(c.actor.receive(150ms)) << "a resumed run's limiter holds the insert again";
+  EXPECT_TRUE(eventually(*c.server, [](const ReplayServerStats& s) { return s.held_inserts == 1 && !s.run_finished; }));
+}
+
+TEST(ReplayServer, TheRequestsAFinishedLearnerLeftQueuedAreDroppedNotSampled) {
+  Connected c(config(/*min_size=*/100));
+  for (uint64_t id = 1; id <= 3; ++id) c.learner.send(sample_request(id, 32));
+  ASSERT_TRUE(eventually(*c.server, [](const ReplayServerStats& s) { return s.queued_requests == 3; }));
+  c.learner.send(run_finished(0, 0));
+  c.learner.run_finished();
+  EXPECT_TRUE(eventually(*c.server, [](const ReplayServerStats& s) { return s.run_finished && s.queued_requests == 0; }));
+  c.actor.send(transitions(1, numbered(0, 200)));  // above the min size: the requests would be served now
+  EXPECT_TRUE(c.actor.ack().accepted());
+  EXPECT_FALSE(c.learner.receive(150ms)) << "no reply to a learner that finished";
+  EXPECT_TRUE(eventually(*c.server, [](const ReplayServerStats& s) { return s.inserted == 200; }));
+  EXPECT_EQ(c.server->stats().sampled, 0u) << "nothing was sampled for nobody";
 }
 
 TEST(ReplayServer, AnActorsDrainEndsInItsTimeWithItsReplayGone) {
