@@ -1,6 +1,7 @@
 add_library(es_common STATIC
   binary_io.cc
   csv.cc
+  env_digest.cc
   error_line.cc
   progress.cc
   rng.cc

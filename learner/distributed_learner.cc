@@ -14,9 +14,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// Version 2 added the open train.csv window; 3 its count of updates that measured the disagreement (version 2 is
-// still read).
-constexpr CheckpointFormat kCheckpoint{"ESLEARN", 3, 2};
+// Version 2 added the open train.csv window; 3 its count of updates that measured the disagreement; 4 the env
+// digest (versions 2 and 3 are still read).
+constexpr CheckpointFormat kCheckpoint{"ESLEARN", 4, 2, 4};
 
 // The first multiple of every above steps.
 int64_t next_multiple(int64_t steps, int64_t every) { return (steps / every + 1) * every; }
@@ -30,6 +30,7 @@ DistributedLearner::DistributedLearner(TrainConfig config, FleetConfig fleet, Ru
   if (!(fleet_.fleet_every_s > 0)) throw std::invalid_argument("--fleet-every must be positive");
   auto eval_env = env::make_env(config_.env, env_options(config_));
   const env::EnvSpec spec = eval_env->spec();
+  env_digest_ = spec.digest;
   box_ = ActionBox(spec.action_low, spec.action_high);
   agent_ = make_agent(config_, spec.obs_dim, box_);
   const wire::Identity me{.role = wire::ROLE_LEARNER,
@@ -177,7 +178,8 @@ void DistributedLearner::save_checkpoint() {
   // is not past the checkpoint's): its row is written first, so the rows up to a checkpoint are all there.
   record_evals(evaluator_->finish());
   const Policy policy = make_policy(*agent_, box_);  // first: it refuses a diverged agent before anything is written
-  write_checkpoint(run_.checkpoint("latest.ckpt"), kCheckpoint, config_, metrics_->wall_s(), [&](BinaryWriter& w) {
+  write_checkpoint(run_.checkpoint("latest.ckpt"), kCheckpoint, config_, env_digest_, metrics_->wall_s(),
+                   [&](BinaryWriter& w) {
     agent_->save(w);
     w.pod<int64_t>(env_steps_);
     w.pod<uint64_t>(last_inserted_);
@@ -190,7 +192,8 @@ void DistributedLearner::save_checkpoint() {
 
 double DistributedLearner::load_checkpoint(TrainWindow* window) {
   const std::string path = run_.checkpoint("latest.ckpt");
-  const double wall_s = read_checkpoint(path, kCheckpoint, config_, [&](BinaryReader& r, uint32_t version) {
+  const double wall_s = read_checkpoint(path, kCheckpoint, config_, env_digest_, *log_,
+                                        [&](BinaryReader& r, uint32_t version) {
     agent_->load(r);
     env_steps_ = r.pod<int64_t>("fleet env steps");
     last_inserted_ = r.pod<uint64_t>("replay inserted");

@@ -59,6 +59,7 @@ class DistributedLearner {
   RunDir run_;
   std::shared_ptr<spdlog::logger> log_;
   zmq::context_t context_{1};
+  uint32_t env_digest_ = 0;  // of the run's env, kept in checkpoints
   ActionBox box_;
   std::unique_ptr<Agent> agent_;
   std::unique_ptr<ReplaySource> source_;

@@ -14,7 +14,8 @@
 namespace es {
 namespace {
 
-constexpr CheckpointFormat kCheckpoint{"ESOFFLIN", 1, 1};
+// Version 2 added the env digest (version 1 is still read).
+constexpr CheckpointFormat kCheckpoint{"ESOFFLIN", 2, 1, 2};
 
 uint32_t crc_of(const TransitionBatch& t) {
   uint32_t crc = 0;
@@ -133,7 +134,8 @@ void OfflineTrainer::run(const std::atomic<bool>& stop) {
 // is read again on resume (it is the input, not state), and must be the one trained on.
 void OfflineTrainer::save_checkpoint() {
   const Policy policy = this->policy();  // first: it refuses a diverged agent before anything is written
-  write_checkpoint(run_.checkpoint("latest.ckpt"), kCheckpoint, config_, metrics_->wall_s(), [&](BinaryWriter& w) {
+  write_checkpoint(run_.checkpoint("latest.ckpt"), kCheckpoint, config_, eval_env_->spec().digest, metrics_->wall_s(),
+                   [&](BinaryWriter& w) {
     agent_->save(w);
     sampler_.save(w);
     w.pod<int64_t>(data_.transitions.size());
@@ -148,7 +150,8 @@ void OfflineTrainer::save_checkpoint() {
 
 double OfflineTrainer::load_checkpoint(TrainWindow* window) {
   const std::string path = run_.checkpoint("latest.ckpt");
-  const double wall_s = read_checkpoint(path, kCheckpoint, config_, [&](BinaryReader& r, uint32_t) {
+  const double wall_s = read_checkpoint(path, kCheckpoint, config_, eval_env_->spec().digest, *log_,
+                                        [&](BinaryReader& r, uint32_t) {
     agent_->load(r);
     sampler_.load(r);
     const auto transitions = r.pod<int64_t>("dataset size");

@@ -31,6 +31,10 @@ void add_train_flags(CLI::App& app, TrainConfig& c) {
   app.add_option("--eval-episodes", c.eval_episodes, "Deterministic episodes per evaluation")->capture_default_str();
   app.add_option("--run-dir", c.run_dir, "Run directory (default runs/<env>-<algo>-s<seed>)");
   app.add_option("--resume", c.resume, "Continue the run in this directory from its checkpoint");
+  app.add_flag("--accept-env-change", c.accept_env_change,
+               "With --resume: go on although the env (its model file, options or MuJoCo build) differs from the one "
+               "that wrote the checkpoint and the replay snapshot")
+      ->configurable(false);
   app.add_option("--batch-size", c.batch_size, "Minibatch size")->capture_default_str();
   app.add_option("--buffer-size", c.buffer_size, "Replay capacity (transitions); a --dataset run holds all its rows")
       ->capture_default_str();

@@ -29,6 +29,9 @@ struct TrainConfig {
   int64_t checkpoint_every = 100'000;
   std::string run_dir;         // empty: runs/<env>-<algo>-s<seed>
   std::string resume;          // a run directory to continue
+  // With resume: go on from a checkpoint or replay snapshot that an env of another digest wrote (not saved in
+  // config.toml: it is said once, for the resume that needs it).
+  bool accept_env_change = false;
   std::string dataset;         // a D4RL-layout HDF5 file: train offline on it (steps = gradient steps)
   std::string save_replay;     // es-train: write the replay to this D4RL-layout file at the end (D4RL's *-replay sets)
   // Settings whose default depends on --algo start at a sentinel (0, or −1 where 0 is meaningful); finalize()

@@ -13,8 +13,9 @@ namespace es {
 namespace {
 
 // Version 2 added the actor's episodes in progress and the open train.csv window; 3 the window's count of updates
-// that measured the disagreement (version 2 is still read: every update measured it then).
-constexpr CheckpointFormat kCheckpoint{"ESTRAIN", 3, 2};
+// that measured the disagreement; 4 the env digest. Versions 2 and 3 are still read (in 2, every update measured
+// the disagreement).
+constexpr CheckpointFormat kCheckpoint{"ESTRAIN", 4, 2, 4};
 
 }  // namespace
 
@@ -115,7 +116,8 @@ void Trainer::save_replay() {
 // Everything the loop carries from one step to the next, so a resumed run continues as if never stopped.
 void Trainer::save_checkpoint() {
   const Policy policy = make_policy(*agent_, box_);  // first: it refuses a diverged agent before anything is written
-  write_checkpoint(run_.checkpoint("latest.ckpt"), kCheckpoint, config_, metrics_->wall_s(), [&](BinaryWriter& w) {
+  write_checkpoint(run_.checkpoint("latest.ckpt"), kCheckpoint, config_, eval_env_->spec().digest, metrics_->wall_s(),
+                   [&](BinaryWriter& w) {
     agent_->save(w);
     replay_.save(w);
     actor_->save(w);
@@ -130,7 +132,8 @@ void Trainer::save_checkpoint() {
 double Trainer::load_checkpoint(TrainWindow* window) {
   const std::string path = run_.checkpoint("latest.ckpt");
   int restarted = 0;
-  const double wall_s = read_checkpoint(path, kCheckpoint, config_, [&](BinaryReader& r, uint32_t version) {
+  const double wall_s = read_checkpoint(path, kCheckpoint, config_, eval_env_->spec().digest, *log_,
+                                        [&](BinaryReader& r, uint32_t version) {
     agent_->load(r);
     replay_.load(r);
     restarted = actor_->load(r);

@@ -6,6 +6,8 @@
 #include <sstream>
 #include <type_traits>
 
+#include "common/env_digest.h"
+
 namespace es::wire {
 namespace {
 
@@ -125,13 +127,9 @@ std::string incompatibility(const Hello& mine, const Hello& theirs) {
   if (theirs.env_id() != mine.env_id()) return differs("env", mine.env_id(), theirs.env_id());
   if (theirs.obs_dim() != mine.obs_dim()) return differs("obs_dim", mine.obs_dim(), theirs.obs_dim());
   if (theirs.act_dim() != mine.act_dim()) return differs("act_dim", mine.act_dim(), theirs.act_dim());
-  if (mine.env_digest() != 0 && theirs.env_digest() != 0 && theirs.env_digest() != mine.env_digest()) {
-    std::ostringstream peer, mine_hex;
-    peer << std::hex << theirs.env_digest();
-    mine_hex << std::hex << mine.env_digest();
-    return differs("env digest", mine_hex.str(), peer.str()) +
-           " (the same env id stepping differently: another model file, --contact-forces, or MuJoCo build)";
-  }
+  if (digests_differ(mine.env_digest(), theirs.env_digest()))
+    return differs("env digest", digest_hex(mine.env_digest()), digest_hex(theirs.env_digest())) + " (" +
+           std::string(kEnvChangeCauses) + ")";
   if (!mine.algo().empty() && !theirs.algo().empty() && theirs.algo() != mine.algo())
     return differs("algo", mine.algo(), theirs.algo());
   return {};

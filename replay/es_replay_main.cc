@@ -65,7 +65,7 @@ es::ReplayServerConfig resolve(const ReplayFlags& f, const es::TrainConfig& trai
   c.shape.env_id = spec.id;
   c.shape.obs_dim = spec.obs_dim;
   c.shape.act_dim = spec.act_dim;
-  c.env_digest = spec.digest;
+  c.shape.env_digest = spec.digest;
   require(f.capacity >= 0, "--capacity must be positive");
   c.shape.capacity = f.capacity > 0 ? f.capacity : train.buffer_size;
   require(f.min_size >= 0, "--min-size must be positive");
@@ -92,6 +92,7 @@ es::ReplayServerConfig resolve(const ReplayFlags& f, const es::TrainConfig& trai
                                              : std::string();
   c.snapshot_every_s = f.snapshot_every_s;
   c.restore = f.restore;
+  c.accept_env_change = train.accept_env_change;
   return c;
 }
 

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "common/env_digest.h"
 #include "replay/snapshot.h"
 
 namespace es {
@@ -42,7 +43,11 @@ ReplayState initial_state(const ReplayServerConfig& c, spdlog::logger& log) {
   if (!std::filesystem::exists(c.snapshot_path))
     throw std::runtime_error("--restore: no snapshot at " + c.snapshot_path);
   const auto start = Clock::now();
-  ReplayState state = read_snapshot(c.snapshot_path, c.shape);
+  ReplayState state = read_snapshot(c.snapshot_path, c.shape, c.accept_env_change);
+  if (digests_differ(state.env_digest, c.shape.env_digest))
+    log.warn("{}: going on (--accept-env-change); the buffer holds both envs' transitions until the old ones are "
+             "overwritten", env_change("the replay snapshot", state.env_digest, c.shape.env_digest));
+  state.env_digest = c.shape.env_digest;  // what the next snapshot's new transitions come from
   log.info("restored {} transitions ({} inserted, {} sampled, {} actors) from {} in {:.2f} s", state.buffer.size(),
            state.buffer.total_added(), state.sampled, state.actors.size(), c.snapshot_path,
            std::chrono::duration<double>(Clock::now() - start).count());
@@ -106,7 +111,7 @@ ReplayServer::ReplayServer(ReplayServerConfig config, std::shared_ptr<spdlog::lo
                               .obs_dim = config_.shape.obs_dim,
                               .act_dim = config_.shape.act_dim,
                               .algo = config_.algo,
-                              .env_digest = config_.env_digest},
+                              .env_digest = config_.shape.env_digest},
                              wire::random_incarnation())),
       max_batch_(std::min<int64_t>(
           state_.limiter.max_sample_batch(),

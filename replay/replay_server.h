@@ -32,11 +32,11 @@ struct ReplayServerConfig {
   std::string learner_bind = "tcp://*:5556";
   ReplayShape shape;           // env, dimensions, capacity and rate limiter
   std::string algo;            // compared at the handshake; empty accepts any
-  uint32_t env_digest = 0;     // env::EnvSpec::digest, compared at the handshake; 0 accepts any
   uint64_t seed = 0;           // of the sampler
   std::string snapshot_path;   // empty: no snapshots
   double snapshot_every_s = 300;  // 0: no periodic snapshots; periodic ones are written in the background
   bool restore = false;        // start from the snapshot at snapshot_path (which must exist)
+  bool accept_env_change = false;  // restore a snapshot whose env digest differs from shape.env_digest (warning)
   int max_unacked = 64;        // held batches per actor; a larger actor window is refused (window_full)
   int max_queued = 64;         // queued SampleRequests per learner (queue_full beyond)
   size_t max_held_bytes = size_t{256} << 20;  // held inserts in all; above it the actor socket is not read

@@ -18,15 +18,20 @@ struct ReplayShape {
   std::string env_id;
   int obs_dim = 0;
   int act_dim = 0;
+  uint32_t env_digest = 0;  // env::EnvSpec::digest of the env the transitions come from; 0: unknown
   int64_t capacity = 0;
   RateLimiterConfig limiter;
 };
 
 struct ReplayState {
   explicit ReplayState(const ReplayShape& shape)
-      : env_id(shape.env_id), buffer(shape.obs_dim, shape.act_dim, shape.capacity), limiter(shape.limiter) {}
+      : env_id(shape.env_id),
+        env_digest(shape.env_digest),
+        buffer(shape.obs_dim, shape.act_dim, shape.capacity),
+        limiter(shape.limiter) {}
 
   std::string env_id;
+  uint32_t env_digest;  // of the env that made the transitions (a snapshot of version 1 says 0: unknown)
   RingBuffer buffer;  // inserted = buffer.total_added()
   RateLimiter limiter;
   ActorTable actors;

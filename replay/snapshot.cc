@@ -1,5 +1,7 @@
 #include "replay/snapshot.h"
 
+#include "common/env_digest.h"
+
 namespace es {
 namespace {
 
@@ -10,6 +12,7 @@ constexpr const char* kMagic = "ESREPLAY";
 void write_snapshot(const std::string& path, const ReplayState& state) {
   write_framed_file(path, kMagic, kSnapshotVersion, [&](BinaryWriter& w) {
     w.string(state.env_id);
+    w.pod<uint32_t>(state.env_digest);
     state.buffer.save(w);
     state.limiter.save(w);
     state.actors.save(w);
@@ -20,12 +23,16 @@ void write_snapshot(const std::string& path, const ReplayState& state) {
   });
 }
 
-ReplayState read_snapshot(const std::string& path, const ReplayShape& shape) {
+ReplayState read_snapshot(const std::string& path, const ReplayShape& shape, bool accept_env_change) {
   ReplayState state(shape);
-  read_framed_file(path, kMagic, kSnapshotVersion, kSnapshotVersion, [&](BinaryReader& r, uint32_t) {
+  read_framed_file(path, kMagic, 1, kSnapshotVersion, [&](BinaryReader& r, uint32_t version) {
     const std::string env_id = r.string("env id", 1024);
     if (env_id != shape.env_id)
       r.fail("replay snapshot of env '" + env_id + "', this replay serves '" + shape.env_id + "'");
+    state.env_digest = version >= 2 ? r.pod<uint32_t>("env digest") : 0;
+    if (digests_differ(state.env_digest, shape.env_digest) && !accept_env_change)
+      r.fail(env_change("the replay snapshot", state.env_digest, shape.env_digest) +
+             ": its transitions are another env's; resume with --accept-env-change to go on anyway");
     state.buffer.load(r);
     state.limiter.load(r);
     state.actors.load(r);

@@ -11,13 +11,15 @@
 
 namespace es {
 
-constexpr uint32_t kSnapshotVersion = 1;
+// Version 2 added the env digest; version 1 is still read (its digest unknown, 0).
+constexpr uint32_t kSnapshotVersion = 2;
 
 // Throws std::runtime_error naming the path when the file cannot be written.
 void write_snapshot(const std::string& path, const ReplayState& state);
-// A new state of this shape holding the snapshot at path. Throws std::runtime_error naming the path and the
-// problem: missing, not a replay snapshot, another format version, truncated, checksum mismatch, another env or
-// dimensions, more transitions than shape.capacity, or bytes left over.
-ReplayState read_snapshot(const std::string& path, const ReplayShape& shape);
+// A new state of this shape holding the snapshot at path, its env_digest the snapshot's. Throws
+// std::runtime_error naming the path and the problem: missing, not a replay snapshot, another format version,
+// truncated, checksum mismatch, another env or dimensions, another env digest (unless accept_env_change), more
+// transitions than shape.capacity, or bytes left over.
+ReplayState read_snapshot(const std::string& path, const ReplayShape& shape, bool accept_env_change = false);
 
 }  // namespace es

@@ -9,6 +9,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "tests/common/framed_file_util.h"
+
 namespace es {
 namespace {
 
@@ -193,6 +195,54 @@ TEST(Trainer, RefusesToOverwriteAnExistingRun) {
   const auto dir = fresh_dir("twice");
   train(short_run(dir, 1));
   EXPECT_THROW(train(short_run(dir, 1)), std::runtime_error);
+}
+
+// A copy of the models with one friction changed: Hopper-v2 still, stepping differently.
+std::filesystem::path slippery_models(const std::filesystem::path& dir) {
+  std::filesystem::copy(std::getenv("ES_MODEL_DIR"), dir);
+  std::ifstream in(dir / "hopper.xml");
+  std::string xml{std::istreambuf_iterator<char>(in), {}};
+  const size_t at = xml.find("friction=\"2.0\"");
+  EXPECT_NE(at, std::string::npos);
+  xml.replace(at, 14, "friction=\"1.9\"");
+  std::ofstream(dir / "hopper.xml", std::ios::trunc) << xml;
+  return dir;
+}
+
+TEST(Trainer, RefusesACheckpointOfAnotherEnvDigestUnlessToldToGoOn) {
+  const auto dir = fresh_dir("digest");
+  train(short_run(dir, 1));
+  TrainConfig other = short_run(dir, 1);
+  other.resume = dir.string();
+  other.steps = 2000;
+  other.model_dir = slippery_models(fresh_dir("slippery-models")).string();
+  try {
+    train(other);
+    FAIL() << "a checkpoint of another model was resumed";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("the checkpoint comes from an env of digest"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("--accept-env-change"), std::string::npos) << e.what();
+  }
+  other.accept_env_change = true;
+  train(other);
+  EXPECT_EQ(lines_containing(dir / "log.txt", "going on (--accept-env-change)"), 1);
+  EXPECT_EQ(lines_containing(dir / "log.txt", "resumed from"), 1);
+}
+
+TEST(Trainer, ResumesAVersion3CheckpointWhichHasNoDigest) {
+  const auto dir = fresh_dir("version3");
+  train(short_run(dir, 1));
+  const std::string ckpt = (dir / "checkpoints" / "latest.ckpt").string();
+  // Version 3 had no digest: the 4 bytes after the env id and algorithm (u64 length, then "Hopper-v2" and "td3") go.
+  std::string file = test::file_bytes(ckpt);
+  file.erase(test::kFrameHeaderBytes + 8 + 9 + 8 + 3, 4);
+  test::write_reframed(ckpt, file, 3);
+  TrainConfig more = short_run(dir, 1);
+  more.resume = dir.string();
+  more.steps = 2000;
+  more.model_dir = slippery_models(fresh_dir("slippery-models-3")).string();  // compared with nothing
+  train(more);
+  EXPECT_EQ(lines_containing(dir / "log.txt", "resumed from"), 1);
 }
 
 TEST(Trainer, RefusesACheckpointOfAnotherEnsemble) {

@@ -61,7 +61,7 @@ TEST(Wire, HandshakesCompareEnvDigestsWhereBothHaveOne) {
   a.env_digest = 0x1a2b;
   b.env_digest = 0x3c4d;
   const std::string why = incompatibility(make_hello(a, 1), make_hello(b, 2));
-  EXPECT_NE(why.find("env digest differs: peer has '3c4d', this process has '1a2b'"), std::string::npos) << why;
+  EXPECT_NE(why.find("env digest differs: peer has '00003c4d', this process has '00001a2b'"), std::string::npos) << why;
   EXPECT_NE(why.find("another model file"), std::string::npos) << why;
   EXPECT_EQ(incompatibility(make_hello(a, 1), make_hello(a, 2)), "");
   EXPECT_EQ(incompatibility(make_hello(a, 1), make_hello(base, 2)), "");

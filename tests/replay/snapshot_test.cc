@@ -10,12 +10,15 @@
 #include <numeric>
 
 #include "proto/wire.h"
+#include "tests/common/framed_file_util.h"
 #include "tests/replay/test_util.h"
 
 namespace es {
 namespace {
 
+using test::file_bytes;
 using test::numbered;
+using test::write_reframed;
 
 std::string temp_path(const std::string& name) {
   const auto dir = std::filesystem::temp_directory_path() / ("es_snapshot_test_" + std::to_string(::getpid()));
@@ -23,8 +26,8 @@ std::string temp_path(const std::string& name) {
   return (dir / name).string();
 }
 
-ReplayShape shape(int64_t capacity = 8) {
-  return {.env_id = "Test-v0", .obs_dim = 3, .act_dim = 2, .capacity = capacity,
+ReplayShape shape(int64_t capacity = 8, uint32_t env_digest = 0x1234abcd) {
+  return {.env_id = "Test-v0", .obs_dim = 3, .act_dim = 2, .env_digest = env_digest, .capacity = capacity,
           .limiter = {.min_size_to_sample = 2, .samples_per_insert = 4, .error_buffer = 64}};
 }
 
@@ -133,20 +136,32 @@ TEST(Snapshot, RefusesAForeignFileOtherDimensionsEnvOrCapacity) {
 TEST(Snapshot, RefusesTrailingBytes) {
   const std::string path = temp_path("trailing.snap");
   write_snapshot(path, filled_state());
-  // Five bytes more after the payload, the header's size and CRC made to cover them (as docs/protocol.md lays
-  // the header out: magic 8, version 4, size 8, CRC 4).
-  std::string file;
-  {
-    std::ifstream in(path, std::ios::binary);
-    file.assign(std::istreambuf_iterator<char>(in), {});
-  }
-  file += "extra";
-  const uint64_t size = file.size() - 24;
-  const uint32_t crc = crc32(file.data() + 24, size);
-  std::memcpy(file.data() + 12, &size, 8);
-  std::memcpy(file.data() + 20, &crc, 4);
-  std::ofstream(path, std::ios::binary | std::ios::trunc) << file;
+  write_reframed(path, file_bytes(path) + "extra", kSnapshotVersion);  // five bytes more, inside the frame
   expect_refused(path, shape(), "5 bytes left over");
+}
+
+TEST(Snapshot, RefusesAnotherEnvsTransitionsUnlessAcceptedAndComparesNoUnknownDigest) {
+  const std::string path = temp_path("digest.snap");
+  write_snapshot(path, filled_state());
+  EXPECT_EQ(read_snapshot(path, shape()).env_digest, 0x1234abcdu);
+  expect_refused(path, shape(8, 0x99), "comes from an env of digest 1234abcd, this process's has 00000099");
+  expect_refused(path, shape(8, 0x99), "--accept-env-change");
+  EXPECT_EQ(read_snapshot(path, shape(8, 0x99), /*accept_env_change=*/true).env_digest, 0x1234abcdu)
+      << "accepted, the state says whose transitions it holds";
+  EXPECT_EQ(read_snapshot(path, shape(8, 0)).buffer.size(), 8) << "a replay that knows no digest compares none";
+}
+
+TEST(Snapshot, ReadsAVersion1SnapshotWhoseDigestIsUnknown) {
+  const std::string path = temp_path("v1.snap");
+  write_snapshot(path, filled_state());
+  // Version 1 had no digest: the 4 bytes after the env id (u64 length, then "Test-v0") go.
+  std::string file = file_bytes(path);
+  file.erase(test::kFrameHeaderBytes + 8 + 7, 4);
+  write_reframed(path, file, 1);
+  const ReplayState restored = read_snapshot(path, shape(8, 0x99));
+  EXPECT_EQ(restored.env_digest, 0u);
+  EXPECT_EQ(restored.buffer.total_added(), 13);
+  EXPECT_EQ(restored.sampled, 40u);
 }
 
 TEST(Snapshot, AnEmptyReplayRoundTrips) {
