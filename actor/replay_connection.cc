@@ -114,6 +114,7 @@ ReplayConnection::Event ReplayConnection::on_hello_reply(const wire::HelloReply&
   run_finished_ = reply.run_finished();
   if (state_ == State::kSession) return Event::kNothing;  // the answer to a Hello said twice
   state_ = State::kSession;
+  session_reply_ = reply;
   const uint64_t incarnation = reply.server().incarnation();
   const bool fresh = forgotten_ || replay_incarnation_ != incarnation;
   const bool first = !replay_incarnation_;

@@ -47,6 +47,9 @@ class ReplayConnection {
   bool in_session() const { return state_ == State::kSession; }
   // An accepted HelloReply said the run is finished (a learner said RunFinished).
   bool run_finished() const { return run_finished_; }
+  // The HelloReply that began the session: after kResumedSession, what the replay still owes (last_sequence,
+  // unanswered), so the owner writes off what it awaits in vain.
+  const wire::HelloReply& session_reply() const { return session_reply_; }
   // Sends a message of the session without blocking; false (and a new handshake) when the replay is unreachable.
   bool send(const wire::Envelope& envelope);
 
@@ -72,6 +75,7 @@ class ReplayConnection {
   Clock::time_point next_hello_{};
   Clock::time_point last_activity_;  // the newest message sent or received
   bool run_finished_ = false;
+  wire::HelloReply session_reply_;
   bool holding_ = false;  // a silence ended with the same replay answering: it holds us back, so probe quietly
   Clock::time_point next_in_use_warning_{};
 };

@@ -52,9 +52,34 @@ bool ReplaySink::pump(double timeout_s) {
       }
       return true;
     case ReplayConnection::Event::kResumedSession:
+      reconcile(connection_.session_reply());
       return true;
   }
   return false;
+}
+
+void ReplaySink::reconcile(const wire::HelloReply& reply) {
+  int64_t answered = 0, never_arrived = 0;
+  for (auto it = in_flight_.begin(); it != in_flight_.end();) {
+    if (std::find(reply.unanswered().begin(), reply.unanswered().end(), it->sequence) != reply.unanswered().end()) {
+      ++it;
+      continue;
+    }
+    // Answered (stored, as well-formed batches are) with the ack lost, or lost on the way in.
+    if (it->sequence <= reply.last_sequence()) {
+      ++answered;
+      counters_.transitions_acked += it->transitions;
+    } else {
+      ++never_arrived;
+    }
+    in_flight_batches_ -= it->batches;
+    it = in_flight_.erase(it);
+  }
+  counters_.acked += answered;
+  counters_.lost += never_arrived;
+  if (answered + never_arrived > 0)
+    log_->warn("the connection to es-replay at {} was cut: {} acks were lost with it (their batches were answered), "
+               "{} batches never reached it", connection_.endpoint(), answered, never_arrived);
 }
 
 void ReplaySink::on_ack(const wire::InsertAck& ack) {

@@ -44,9 +44,9 @@ struct ReplaySinkOptions {
 
 struct ReplaySinkCounters {
   int64_t sent = 0;      // messages
-  int64_t acked = 0;     // messages the replay stored
+  int64_t acked = 0;     // messages the replay stored (or answered, the ack lost with its connection)
   int64_t refused = 0;   // messages the replay acknowledged with an error
-  int64_t lost = 0;      // messages in flight when the replay restarted
+  int64_t lost = 0;      // messages in flight when the replay restarted, or that never reached it
   int64_t dropped = 0;   // messages given up unsent because the actor was stopping
   int64_t unconfirmed = 0;  // messages still unacknowledged when drain() gave up: the replay may not hold them
   int64_t transitions_acked = 0;
@@ -90,6 +90,8 @@ class ReplaySink final : public TransitionSink {
   // Handles at most one message arriving within timeout_s; false when none came.
   bool pump(double timeout_s);
   void on_ack(const wire::InsertAck& ack);
+  // After a Hello answered by the same replay: drops what it no longer owes (the acks lost with a connection).
+  void reconcile(const wire::HelloReply& reply);
   void add_episodes(const TransitionBatch& batch, wire::Transitions* msg);
   // Sends the packed message, first waiting for room in the window.
   void send_packed();

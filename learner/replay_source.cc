@@ -65,6 +65,7 @@ bool ReplaySource::next(int batch_size, TransitionBatch* out) {
         connection_.receive(std::max(0.0, options_.wait_s - seconds_since(start)), !in_flight_.empty(), &reply_);
     wait_s_ += seconds_since(wait_start);
     if (event == ReplayConnection::Event::kFreshSession) in_flight_.clear();
+    if (event == ReplayConnection::Event::kResumedSession) reconcile(connection_.session_reply());
     if (event == ReplayConnection::Event::kMessage) {
       if (reply_.has_sample_reply()) got = on_reply(reply_.mutable_sample_reply(), batch_size, out);
       else log_->warn("es-replay sent a learner a message of body {}", static_cast<int>(reply_.body_case()));
@@ -97,6 +98,15 @@ bool ReplaySource::finish(const wire::RunFinished& done, double timeout_s) {
   log_->warn("es-replay at {} did not answer the end of the run within {:.0f} s: its actors are held until they "
              "are stopped", connection_.endpoint(), timeout_s);
   return false;
+}
+
+void ReplaySource::reconcile(const wire::HelloReply& reply) {
+  const auto written_off = std::erase_if(in_flight_, [&](uint64_t id) {
+    return std::find(reply.unanswered().begin(), reply.unanswered().end(), id) == reply.unanswered().end();
+  });
+  if (written_off > 0)
+    log_->warn("the connection to es-replay at {} was cut: {} sample requests went unanswered; asking again",
+               connection_.endpoint(), written_off);
 }
 
 void ReplaySource::take_episodes(std::vector<wire::EpisodeStat>* out) {

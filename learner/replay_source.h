@@ -50,6 +50,9 @@ class ReplaySource final : public BatchSource {
   void top_up(int batch_size);
   // Returns true when *out now holds a batch from the reply.
   bool on_reply(wire::SampleReply* reply, int batch_size, TransitionBatch* out);
+  // After a Hello answered by the same replay: writes off the requests it no longer holds (their replies, or the
+  // requests themselves, were lost with a connection), so that as many are issued again.
+  void reconcile(const wire::HelloReply& reply);
 
   ReplayConnection connection_;
   ReplaySourceOptions options_;

@@ -422,7 +422,24 @@ void ReplayServer::reply_hello(Side& side, const std::string& rid, const std::st
   reply->set_reason(reason);
   *reply->mutable_server() = mine_;
   reply->set_run_finished(run_finished_);
+  if (reason.empty()) fill_owed(side, rid, reply);
   send(side, rid, envelope);
+}
+
+// Held inserts and queued requests are answered in order, each once: what is not listed here was answered.
+void ReplayServer::fill_owed(const Side& side, const std::string& rid, wire::HelloReply* reply) {
+  if (&side == &actor_side_) {
+    const ActorRecord* actor = state_.actors.find(rid);
+    if (!actor) return;
+    reply->set_last_sequence(actor->last_sequence);
+    for (const HeldInsert& h : held_)
+      if (h.routing_id == rid && h.incarnation == actor->incarnation) reply->add_unanswered(h.meta.sequence());
+    return;
+  }
+  const auto it = learners_.find(rid);
+  if (it == learners_.end()) return;
+  for (const QueuedRequest& q : requests_)
+    if (q.routing_id == rid && q.incarnation == it->second.incarnation) reply->add_unanswered(q.request_id);
 }
 
 void ReplayServer::send(Side& side, const std::string& rid, const wire::Envelope& envelope) {

@@ -124,6 +124,8 @@ class ReplayServer {
   bool connected(Side& side, const std::string& rid);
   void forget_departed_learners(const std::string& peer_id, const std::string& rid);
   void reply_hello(Side& side, const std::string& routing_id, const std::string& reason);
+  // An accepted HelloReply's account of what this routing id is still owed.
+  void fill_owed(const Side& side, const std::string& routing_id, wire::HelloReply* reply);
   // Sends without blocking (a peer whose queue is full loses the message, as ROUTER sockets do).
   void send(Side& side, const std::string& routing_id, const wire::Envelope& envelope);
 

@@ -15,6 +15,7 @@
 #include "learner/replay_source.h"
 #include "learner/weight_publisher.h"
 #include "replay/replay_server.h"
+#include "tests/integration/tcp_proxy.h"
 
 namespace es {
 namespace {
@@ -269,6 +270,63 @@ TEST(ReplaySource, FinishGivesUpAfterItsTimeoutWithoutAReplay) {
   const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   EXPECT_GE(took, 0.5);
   EXPECT_LT(took, 2.0);
+}
+
+// A connection cut while the replay held what a client awaited: the replies sent meanwhile are lost, and the
+// client learns which at its next Hello (the replay's heartbeat closes the connection of a peer paused for 10 s).
+constexpr ReplayConnectionOptions kQuickToNoticeSilence{.silence_s = 0.3, .hello_every_s = 0.1};
+
+TEST(ReplaySink, AfterACutConnectionTakesTheBatchesWhoseAcksWereLostAsAnswered) {
+  ServerThread replay;
+  test::TcpProxy proxy(replay.actor_port());
+  zmq::context_t context;
+  std::atomic<bool> stop{false};
+  ReplaySink sink(context, proxy.endpoint(), identity(wire::ROLE_ACTOR, "actor-0"),
+                  {.window = 2, .max_transitions_per_message = 8, .connection = kQuickToNoticeSilence}, quiet_log(),
+                  stop);
+  sink.connect();
+  for (int i = 0; i < 5; ++i) sink.add(batch_of(8));  // 3 stored, 2 held
+  replay.wait_for([](const auto& s) { return s.held_inserts == 2; });
+  proxy.cut(/*refuse=*/true);
+  ReplaySource learner(context, replay.learners(), identity(wire::ROLE_LEARNER, "learner"), {.prefetch = 2},
+                       quiet_log());
+  TransitionBatch out;
+  for (auto until = std::chrono::steady_clock::now() + 5s;
+       replay.server().stats().inserted < 40 && std::chrono::steady_clock::now() < until;)
+    learner.next(8, &out);  // each sample lets a held batch land; its ack has no connection to go to
+  ASSERT_EQ(replay.server().stats().inserted, 40);
+  proxy.reopen();
+  sink.drain(5.0);
+  EXPECT_EQ(sink.counters().acked, 5) << "the two whose acks were lost count as answered";
+  EXPECT_EQ(sink.counters().unconfirmed, 0) << "the drain did not wait in vain";
+  EXPECT_EQ(sink.counters().lost, 0);
+  EXPECT_EQ(sink.counters().transitions_acked, 40);
+}
+
+TEST(ReplaySource, AfterACutConnectionAsksAgainForTheBatchesWhoseRepliesWereLost) {
+  ServerThread replay(/*min_size=*/64, /*error_buffer=*/1000);
+  test::TcpProxy proxy(replay.actor_port() + 1);
+  zmq::context_t context;
+  ReplaySource source(context, proxy.endpoint(), identity(wire::ROLE_LEARNER, "learner"),
+                      {.prefetch = 3, .wait_s = 0.05, .connection = kQuickToNoticeSilence}, quiet_log());
+  TransitionBatch out;
+  for (auto until = std::chrono::steady_clock::now() + 5s;
+       replay.server().stats().queued_requests < 3 && std::chrono::steady_clock::now() < until;)
+    source.next(16, &out);
+  ASSERT_EQ(replay.server().stats().queued_requests, 3u);
+  proxy.cut(/*refuse=*/true);
+  std::atomic<bool> stop{false};
+  ReplaySink sink(context, replay.actors(), identity(wire::ROLE_ACTOR, "actor-0"), {}, quiet_log(), stop);
+  sink.connect();
+  for (int i = 0; i < 8; ++i) sink.add(batch_of(10));
+  sink.drain(3.0);  // the min size: the three requests are served, their replies lost
+  EXPECT_EQ(replay.wait_for([](const auto& s) { return s.sampled == 48; }).sampled, 48u);
+  proxy.reopen();
+  bool got = false;
+  for (auto until = std::chrono::steady_clock::now() + 5s; !got && std::chrono::steady_clock::now() < until;)
+    got = source.next(16, &out);
+  EXPECT_TRUE(got) << "the learner asked again instead of waiting for replies that will never come";
+  EXPECT_EQ(out.size(), 16);
 }
 
 TEST(ReplaySink, PacksBatchesWhileTheReplayTakesThemAsTheyComeAndStartsAMessageForEachPolicyVersion) {

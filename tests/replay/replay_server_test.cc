@@ -414,6 +414,60 @@ TEST(ReplayServer, TheRequestsAFinishedLearnerLeftQueuedAreDroppedNotSampled) {
   EXPECT_EQ(c.server->stats().sampled, 0u) << "nothing was sampled for nobody";
 }
 
+// A connection cut (a pause past the heartbeat timeout, a network fault) loses the replies sent while it was down;
+// the peer's next Hello, on a new connection under the same routing id, is told what is still owed.
+TEST(ReplayServer, AHelloAfterACutConnectionSaysWhichBatchesAreStillHeldAndTheNewestReceived) {
+  // Inserts land while diff <= 17: batches of 8 land at 0, 8, 16; the 4th and 5th are held.
+  Connected c(config(/*min_size=*/1, /*samples_per_insert=*/1, /*error_buffer=*/16));
+  auto cut = std::make_unique<Peer>(c.context, c.server->actor_endpoint(), "actor-1/1");
+  cut->send(hello(wire::ROLE_ACTOR, "actor-1", 1));
+  ASSERT_TRUE(cut->hello_reply().accepted());
+  for (int s = 1; s <= 5; ++s) cut->send(transitions(s, numbered(8 * s, 8)));
+  for (int s = 1; s <= 3; ++s) ASSERT_TRUE(cut->ack().accepted());
+  ASSERT_TRUE(eventually(*c.server, [](const ReplayServerStats& s) { return s.held_inserts == 2; }));
+  cut.reset();  // its connection goes
+  c.learner.send(sample_request(1, 8));  // batch 4 lands: its ack has no connection to go to
+  ASSERT_TRUE(c.learner.sample_reply().error().empty());
+  ASSERT_TRUE(eventually(*c.server, [](const ReplayServerStats& s) { return s.held_inserts == 1; }));
+
+  Peer back(c.context, c.server->actor_endpoint(), "actor-1/1");
+  back.send(hello(wire::ROLE_ACTOR, "actor-1", 1));  // the same process, on a new connection
+  const wire::HelloReply reply = back.hello_reply();
+  ASSERT_TRUE(reply.accepted());
+  EXPECT_EQ(reply.last_sequence(), 5u);
+  ASSERT_EQ(reply.unanswered_size(), 1);
+  EXPECT_EQ(reply.unanswered(0), 5u) << "batch 4 was answered (its ack lost); 5 is still held";
+  c.learner.send(sample_request(2, 8));
+  ASSERT_TRUE(c.learner.sample_reply().error().empty());
+  const wire::InsertAck ack = back.ack();
+  EXPECT_EQ(ack.sequence(), 5u) << "what is still owed goes to the new connection";
+  EXPECT_TRUE(ack.accepted());
+}
+
+TEST(ReplayServer, AHelloAfterACutConnectionSaysWhichSampleRequestsAreStillQueued) {
+  // min 100, error buffer 16: from diff 100 a sample of 8 is allowed while diff - 8 >= 84, so two of three are served.
+  Connected c(config(/*min_size=*/100, /*samples_per_insert=*/1, /*error_buffer=*/16));
+  auto cut = std::make_unique<Peer>(c.context, c.server->learner_endpoint(), "learner-1/1");
+  cut->send(hello(wire::ROLE_LEARNER, "learner-1", 1));
+  ASSERT_TRUE(cut->hello_reply().accepted());
+  for (uint64_t id = 1; id <= 3; ++id) cut->send(sample_request(id, 8));
+  ASSERT_TRUE(eventually(*c.server, [](const ReplayServerStats& s) { return s.queued_requests == 3; }));
+  cut.reset();
+  c.actor.send(transitions(1, numbered(0, 100)));  // requests 1 and 2 are served, their replies lost
+  ASSERT_TRUE(c.actor.ack().accepted());
+  ASSERT_TRUE(eventually(*c.server, [](const ReplayServerStats& s) { return s.queued_requests == 1; }));
+
+  Peer back(c.context, c.server->learner_endpoint(), "learner-1/1");
+  back.send(hello(wire::ROLE_LEARNER, "learner-1", 1));
+  const wire::HelloReply reply = back.hello_reply();
+  ASSERT_TRUE(reply.accepted());
+  ASSERT_EQ(reply.unanswered_size(), 1);
+  EXPECT_EQ(reply.unanswered(0), 3u) << "1 and 2 were answered (their replies lost); 3 is still queued";
+  c.actor.send(transitions(2, numbered(100, 8)));  // diff 92: request 3 may be served
+  ASSERT_TRUE(c.actor.ack().accepted());
+  EXPECT_EQ(back.sample_reply().request_id(), 3u) << "what is still owed goes to the new connection";
+}
+
 TEST(ReplayServer, AnActorsDrainEndsInItsTimeWithItsReplayGone) {
   zmq::context_t context(1);
   std::optional<RunningServer> server(std::in_place, config());
