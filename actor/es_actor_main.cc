@@ -165,9 +165,11 @@ int main(int argc, char** argv) {
         ++episodes;
         last_return = end.episode_return;
       }
-      if (std::chrono::steady_clock::now() >= next_status) {
+      if (const auto now = std::chrono::steady_clock::now(); now >= next_status) {
         status();
-        next_status += std::chrono::duration_cast<std::chrono::steady_clock::duration>(status_every);
+        // One line however long the actor was blocked (or paused): the ones it missed are not made up for.
+        while (next_status <= now)
+          next_status += std::chrono::duration_cast<std::chrono::steady_clock::duration>(status_every);
       }
     }
     // Hand over the rest and wait for its acks, for --drain-timeout at most: after --max-steps, at the end of the

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # (j) A learner, then an actor, paused past the replay's heartbeat timeout (SIGSTOP for 13 s: a VM stalled, a
-# laptop lid shut, a debugger attached). The replay closes each one's connection meanwhile, and the replies it
-# sends then are lost; when the process goes on it reconnects, learns at its Hello what the replay still owes it,
-# writes off the rest, and the run carries on.
+# laptop lid shut, a debugger attached). The replay closes each one's connection meanwhile; when the close comes as
+# a reset, the replies waiting in the paused process's socket are lost with it (whether they are is up to timing:
+# seams_test cuts connections deterministically). When the process goes on it reconnects, learns at its Hello
+# what the replay still owes it, writes off the rest, and the run carries on.
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 run=$tmp/run
@@ -21,9 +22,8 @@ sleep 13
 kill -CONT "$learner"
 at=$(steps)
 wait_until 30 "the fleet trains on after the learner's pause" steps_exceed $((at + 2000))
-grep -q "was cut: [0-9]* sample requests went unanswered; asking again" "$run/logs/learner.log" ||
-  fail "the learner did not say its connection was cut"
-ok "after a 13 s pause the learner asked again for what it had lost, and the fleet went on: $at -> $(steps) env steps"
+lost=$(grep -o "was cut: [0-9]* sample requests" "$run/logs/learner.log" | grep -o '[0-9]*')
+ok "after a 13 s pause (${lost:-no} replies lost) the learner trained on: $at -> $(steps) fleet env steps"
 
 actor=$(process "actor/es-actor .*--actor-id 0 ")
 acked=$(actor_acked "$run/logs/actor-0.log")
@@ -32,6 +32,9 @@ sleep 13
 kill -CONT "$actor"
 wait_until 30 "actor-0 has batches acked after its pause" acked_exceed "$run/logs/actor-0.log" $((acked + 50))
 ok "after a 13 s pause actor-0 carried on: $acked -> $(actor_acked "$run/logs/actor-0.log") batches acked"
+# Its status lines (one a second) are not made up for after the pause, as a burst.
+burst=$(grep ' env steps, ' "$run/logs/actor-0.log" | cut -c2-20 | uniq -c | sort -rn | head -n 1)
+[ "${burst%% 20*}" -le 3 ] || fail "actor-0 wrote a burst of status lines after its pause: $burst"
 
 kill -TERM "${pid_of[launch]}"
 finish launch 60
