@@ -1,8 +1,8 @@
 // es-actor: one actor of a distributed run. It steps its own env (or --envs of them in turn) with the newest weights
-// es-learner published and sends its transitions to es-replay, until SIGTERM, --max-steps or the replay's word that
-// the learner finished the run, then hands over the last of them for up to --drain-timeout. It takes the same training flags as every process of the run
-// (es-launch passes them all alike) and uses those that concern acting: env, model, seed and exploration noise.
-// Its policy's shape comes with the weights, so it needs no --hidden.
+// es-learner published and sends its transitions to es-replay, until SIGTERM, --max-steps or the replay's word
+// that the learner finished the run, then hands over the last of them for up to --drain-timeout. It takes the same
+// training flags as every process of the run (es-launch passes them all alike) and uses those that concern acting:
+// env, model, seed and exploration noise. Its policy's shape comes with the weights, so it needs no --hidden.
 //
 // Random actions: the actor acts uniformly at random until the learner publishes weights it has trained, which
 // it begins once the fleet has taken --start-steps env steps, so the fleet's random warm-up is --start-steps in

@@ -163,7 +163,7 @@ void DistributedLearner::run(const std::atomic<bool>& stop) {
     log_->warn("interrupted at {} fleet env steps; resume with --resume {}", env_steps_, run_.root().string());
     return;
   }
-  // Once the checkpoint holds the end: an actor told to stop now leaves a run that a crash cannot take back.
+  // Said after the checkpoint: a learner that dies before saying it leaves its actors held, as any crash does.
   wire::RunFinished done;
   done.set_learner_updates(static_cast<uint64_t>(agent_->updates()));
   done.set_env_steps(static_cast<uint64_t>(env_steps_));
@@ -178,13 +178,13 @@ void DistributedLearner::save_checkpoint() {
   // is not past the checkpoint's): its row is written first, so the rows up to a checkpoint are all there.
   record_evals(evaluator_->finish());
   const Policy policy = make_policy(*agent_, box_);  // first: it refuses a diverged agent before anything is written
-  write_checkpoint(run_.checkpoint("latest.ckpt"), kCheckpoint, config_, env_digest_, metrics_->wall_s(),
-                   [&](BinaryWriter& w) {
+  const auto parts = [&](BinaryWriter& w) {
     agent_->save(w);
     w.pod<int64_t>(env_steps_);
     w.pod<uint64_t>(last_inserted_);
     metrics_->window().save(w);
-  });
+  };
+  write_checkpoint(run_.checkpoint("latest.ckpt"), kCheckpoint, config_, env_digest_, metrics_->wall_s(), parts);
   write_policy_file(run_.checkpoint("policy.bin"), config_.env, policy);
   log_->debug("checkpoint written at {} fleet env steps", env_steps_);
   log_->flush();  // the log's last checkpoint line must survive a crash, as the checkpoint does
@@ -192,13 +192,13 @@ void DistributedLearner::save_checkpoint() {
 
 double DistributedLearner::load_checkpoint(TrainWindow* window) {
   const std::string path = run_.checkpoint("latest.ckpt");
-  const double wall_s = read_checkpoint(path, kCheckpoint, config_, env_digest_, *log_,
-                                        [&](BinaryReader& r, uint32_t version) {
+  const auto parts = [&](BinaryReader& r, uint32_t version) {
     agent_->load(r);
     env_steps_ = r.pod<int64_t>("fleet env steps");
     last_inserted_ = r.pod<uint64_t>("replay inserted");
     window->load(r, /*counts_disagreement=*/version >= 3);
-  });
+  };
+  const double wall_s = read_checkpoint(path, kCheckpoint, config_, env_digest_, *log_, parts);
   log_->info("resumed from {} at {} fleet env steps, {} updates", path, env_steps_, agent_->updates());
   return wall_s;
 }

@@ -134,14 +134,15 @@ void OfflineTrainer::run(const std::atomic<bool>& stop) {
 // is read again on resume (it is the input, not state), and must be the one trained on.
 void OfflineTrainer::save_checkpoint() {
   const Policy policy = this->policy();  // first: it refuses a diverged agent before anything is written
-  write_checkpoint(run_.checkpoint("latest.ckpt"), kCheckpoint, config_, eval_env_->spec().digest, metrics_->wall_s(),
-                   [&](BinaryWriter& w) {
+  const auto parts = [&](BinaryWriter& w) {
     agent_->save(w);
     sampler_.save(w);
     w.pod<int64_t>(data_.transitions.size());
     w.pod<uint32_t>(data_.crc);
     metrics_->window().save(w);
-  });
+  };
+  write_checkpoint(run_.checkpoint("latest.ckpt"), kCheckpoint, config_, eval_env_->spec().digest, metrics_->wall_s(),
+                   parts);
   write_policy_file(run_.checkpoint("policy.bin"), config_.env, policy);
   checkpointed_at_ = agent_->updates();
   log_->debug("checkpoint written at {} updates", checkpointed_at_);
@@ -150,8 +151,7 @@ void OfflineTrainer::save_checkpoint() {
 
 double OfflineTrainer::load_checkpoint(TrainWindow* window) {
   const std::string path = run_.checkpoint("latest.ckpt");
-  const double wall_s = read_checkpoint(path, kCheckpoint, config_, eval_env_->spec().digest, *log_,
-                                        [&](BinaryReader& r, uint32_t) {
+  const auto parts = [&](BinaryReader& r, uint32_t) {
     agent_->load(r);
     sampler_.load(r);
     const auto transitions = r.pod<int64_t>("dataset size");
@@ -160,7 +160,8 @@ double OfflineTrainer::load_checkpoint(TrainWindow* window) {
       r.fail("the run trained on another dataset (" + std::to_string(transitions) + " transitions) than " +
              config_.dataset + " (" + std::to_string(data_.transitions.size()) + ")");
     window->load(r, /*counts_disagreement=*/true);
-  });
+  };
+  const double wall_s = read_checkpoint(path, kCheckpoint, config_, eval_env_->spec().digest, *log_, parts);
   checkpointed_at_ = agent_->updates();
   log_->info("resumed from {} at {} updates", path, agent_->updates());
   return wall_s;

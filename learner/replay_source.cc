@@ -89,7 +89,8 @@ bool ReplaySource::finish(const wire::RunFinished& done, double timeout_s) {
     if (event != ReplayConnection::Event::kMessage) continue;
     if (reply_.has_run_finished()) return true;
     // Replies to the requests still in flight pass by; a refusal of the message comes as a SampleReply's error.
-    if (reply_.has_sample_reply() && reply_.sample_reply().request_id() == 0 && !reply_.sample_reply().error().empty()) {
+    if (reply_.has_sample_reply() && reply_.sample_reply().request_id() == 0 &&
+        !reply_.sample_reply().error().empty()) {
       log_->warn("es-replay at {} did not take the end of the run: {}", connection_.endpoint(),
                  reply_.sample_reply().error());
       return false;

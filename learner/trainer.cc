@@ -116,13 +116,14 @@ void Trainer::save_replay() {
 // Everything the loop carries from one step to the next, so a resumed run continues as if never stopped.
 void Trainer::save_checkpoint() {
   const Policy policy = make_policy(*agent_, box_);  // first: it refuses a diverged agent before anything is written
-  write_checkpoint(run_.checkpoint("latest.ckpt"), kCheckpoint, config_, eval_env_->spec().digest, metrics_->wall_s(),
-                   [&](BinaryWriter& w) {
+  const auto parts = [&](BinaryWriter& w) {
     agent_->save(w);
     replay_.save(w);
     actor_->save(w);
     metrics_->window().save(w);
-  });
+  };
+  write_checkpoint(run_.checkpoint("latest.ckpt"), kCheckpoint, config_, eval_env_->spec().digest, metrics_->wall_s(),
+                   parts);
   write_policy_file(run_.checkpoint("policy.bin"), config_.env, policy);
   checkpointed_at_ = actor_->steps();
   log_->debug("checkpoint written at {} steps", checkpointed_at_);
@@ -132,13 +133,13 @@ void Trainer::save_checkpoint() {
 double Trainer::load_checkpoint(TrainWindow* window) {
   const std::string path = run_.checkpoint("latest.ckpt");
   int restarted = 0;
-  const double wall_s = read_checkpoint(path, kCheckpoint, config_, eval_env_->spec().digest, *log_,
-                                        [&](BinaryReader& r, uint32_t version) {
+  const auto parts = [&](BinaryReader& r, uint32_t version) {
     agent_->load(r);
     replay_.load(r);
     restarted = actor_->load(r);
     window->load(r, /*counts_disagreement=*/version >= 3);
-  });
+  };
+  const double wall_s = read_checkpoint(path, kCheckpoint, config_, eval_env_->spec().digest, *log_, parts);
   checkpointed_at_ = actor_->steps();
   log_->info("resumed from {} at {} steps, {} updates", path, actor_->steps(), agent_->updates());
   if (restarted > 0)

@@ -471,9 +471,7 @@ void ReplayServer::make_progress(Clock::time_point now) {
   account_wait(!requests_.empty(), requests_held_since_, state_.sample_wait_s, now);
 }
 
-bool ReplayServer::may_insert() const {
-  return run_finished_ || state_.limiter.can_insert(state_.buffer.size());
-}
+bool ReplayServer::may_insert() const { return run_finished_ || state_.limiter.can_insert(state_.buffer.size()); }
 
 void ReplayServer::store(const std::string& rid, ActorRecord& actor, const wire::Transitions& meta,
                          const TransitionBatch& batch, bool held) {

@@ -2,9 +2,9 @@
 // es-replay's server: a ring buffer behind two ZeroMQ ROUTER sockets, one for actors (Hello, then Transitions,
 // each acknowledged once stored) and one for learners (Hello, then pipelined SampleRequests, answered in order
 // when the rate limiter allows, and RunFinished at the end of a run: from then on inserts are stored unheld and
-// every reply to an actor tells it to stop). docs/protocol.md is the contract. Everything runs on the thread that calls run();
-// only stats() may be called from other threads. Every queue is bounded, and malformed input is refused, counted
-// and answered where the peer is known, never fatal.
+// every reply to an actor tells it to stop). docs/protocol.md is the contract. Everything runs on the thread that
+// calls run(); only stats() may be called from other threads. Every queue is bounded, and malformed input is
+// refused, counted and answered where the peer is known, never fatal.
 
 #include <atomic>
 #include <chrono>

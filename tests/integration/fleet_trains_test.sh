@@ -50,6 +50,6 @@ for i in 0 1; do
 done
 ok "both actors stopped at the end of the run with every batch acknowledged"
 snapped=$(grep -o 'snapshot of [0-9]* transitions' "$run/logs/replay.log" | tail -n 1 | grep -o '[0-9]*')
-[ "${snapped:-0}" = "$taken" ] || fail "the final snapshot holds ${snapped:-no} transitions; the actors took $taken steps"
+[ "${snapped:-0}" = "$taken" ] || fail "the final snapshot holds ${snapped:-no} transitions; the actors took $taken"
 ok "the final snapshot holds all $taken env steps the actors took"
 echo "PASS"

@@ -406,7 +406,8 @@ TEST(ReplayServer, TheRequestsAFinishedLearnerLeftQueuedAreDroppedNotSampled) {
   ASSERT_TRUE(eventually(*c.server, [](const ReplayServerStats& s) { return s.queued_requests == 3; }));
   c.learner.send(run_finished(0, 0));
   c.learner.run_finished();
-  EXPECT_TRUE(eventually(*c.server, [](const ReplayServerStats& s) { return s.run_finished && s.queued_requests == 0; }));
+  EXPECT_TRUE(
+      eventually(*c.server, [](const ReplayServerStats& s) { return s.run_finished && s.queued_requests == 0; }));
   c.actor.send(transitions(1, numbered(0, 200)));  // above the min size: the requests would be served now
   EXPECT_TRUE(c.actor.ack().accepted());
   EXPECT_FALSE(c.learner.receive(150ms)) << "no reply to a learner that finished";
