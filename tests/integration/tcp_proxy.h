@@ -35,7 +35,11 @@ class TcpProxy {
   std::string endpoint() const { return "tcp://127.0.0.1:" + std::to_string(port_); }
   // Closes every connection; with refuse, new ones are refused until reopen().
   void cut(bool refuse) { command(refuse ? kCutAndRefuse : kCut); }
-  void reopen() { command(kReopen); }
+  // Throws when the port cannot be listened on again (another process took it meanwhile).
+  void reopen() {
+    command(kReopen);
+    if (listener_ < 0) throw std::runtime_error("TcpProxy: cannot listen on port " + std::to_string(port_) + " again");
+  }
 
  private:
   enum Command { kNone, kCut, kCutAndRefuse, kReopen };
@@ -102,7 +106,14 @@ class TcpProxy {
           ::close(listener_);
           listener_ = -1;
         }
-        if (command_ == kReopen && listener_ < 0) listen_on(port_);
+        if (command_ == kReopen && listener_ < 0) {
+          try {
+            listen_on(port_);
+          } catch (const std::runtime_error&) {  // reopen() says so, on the test's thread
+            ::close(listener_);
+            listener_ = -1;
+          }
+        }
         command_ = kNone;
       }
       std::vector<pollfd> fds;
