@@ -42,7 +42,11 @@ DistributedLearner::DistributedLearner(TrainConfig config, FleetConfig fleet, Ru
                           .env_digest = spec.digest};
   source_ = std::make_unique<ReplaySource>(
       context_, fleet_.replay, me,
-      ReplaySourceOptions{.prefetch = fleet_.prefetch, .connection = {.silence_s = fleet_.replay_timeout_s}}, log_);
+      ReplaySourceOptions{
+          .prefetch = fleet_.prefetch,
+          .samples_per_insert = static_cast<double>(config_.batch_size) * config_.updates_per_step,
+          .connection = {.silence_s = fleet_.replay_timeout_s}},
+      log_);
   publisher_ =
       std::make_unique<WeightPublisher>(context_, fleet_.weights_bind, me, layer_widths(agent_->policy_spec()), log_);
   evaluator_ = std::make_unique<AsyncEvaluator>(std::move(eval_env), make_policy(*agent_, box_), config_.eval_episodes,

@@ -64,7 +64,10 @@ bool ReplaySource::next(int batch_size, TransitionBatch* out) {
     const auto event =
         connection_.receive(std::max(0.0, options_.wait_s - seconds_since(start)), !in_flight_.empty(), &reply_);
     wait_s_ += seconds_since(wait_start);
-    if (event == ReplayConnection::Event::kFreshSession) in_flight_.clear();
+    if (event == ReplayConnection::Event::kFreshSession) {
+      in_flight_.clear();
+      compare_ratio(connection_.session_reply(), batch_size);
+    }
     if (event == ReplayConnection::Event::kResumedSession) reconcile(connection_.session_reply());
     if (event == ReplayConnection::Event::kMessage) {
       if (reply_.has_sample_reply()) got = on_reply(reply_.mutable_sample_reply(), batch_size, out);
@@ -108,6 +111,17 @@ void ReplaySource::reconcile(const wire::HelloReply& reply) {
   if (written_off > 0)
     log_->warn("the connection to es-replay at {} was cut: {} sample requests went unanswered; asking again",
                connection_.endpoint(), written_off);
+}
+
+// es-launch gives every process the same flags, so the two agree unless one was given its own (--learner-args
+// "--batch-size ...", --replay-args "--samples-per-insert ..."): then the run trains at another update-to-data
+// ratio than this learner's --utd, which is worth a line in its log, not a refusal (it may be meant).
+void ReplaySource::compare_ratio(const wire::HelloReply& reply, int batch_size) const {
+  const double theirs = reply.samples_per_insert(), ours = options_.samples_per_insert;
+  if (theirs <= 0 || ours <= 0 || theirs == ours) return;
+  log_->warn("es-replay at {} samples {} transitions per transition inserted, where this learner's --batch-size x "
+             "--utd asks for {}: it makes {:.3g} updates per env step", connection_.endpoint(), theirs, ours,
+             theirs / batch_size);
 }
 
 void ReplaySource::take_episodes(std::vector<wire::EpisodeStat>* out) {

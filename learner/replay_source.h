@@ -23,6 +23,9 @@ namespace es {
 struct ReplaySourceOptions {
   int prefetch = 4;     // sample requests in flight
   double wait_s = 0.1;  // the longest one next() call waits
+  // The replay's samples per insert this learner's flags ask for (--batch-size x --utd); a replay that says
+  // otherwise at the handshake is warned of, with the updates per env step it makes. 0: not compared.
+  double samples_per_insert = 0;
   ReplayConnectionOptions connection;
 };
 
@@ -53,6 +56,8 @@ class ReplaySource final : public BatchSource {
   // After a Hello answered by the same replay: writes off the requests it no longer holds (their replies, or the
   // requests themselves, were lost with a connection), so that as many are issued again.
   void reconcile(const wire::HelloReply& reply);
+  // At a fresh session: warns when the replay's samples per insert are not those options.samples_per_insert asks.
+  void compare_ratio(const wire::HelloReply& reply, int batch_size) const;
 
   ReplayConnection connection_;
   ReplaySourceOptions options_;

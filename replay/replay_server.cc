@@ -422,6 +422,7 @@ void ReplayServer::reply_hello(Side& side, const std::string& rid, const std::st
   reply->set_reason(reason);
   *reply->mutable_server() = mine_;
   reply->set_run_finished(run_finished_);
+  reply->set_samples_per_insert(state_.limiter.config().samples_per_insert);
   if (reason.empty()) fill_owed(side, rid, reply);
   send(side, rid, envelope);
 }

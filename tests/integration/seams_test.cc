@@ -3,10 +3,12 @@
 
 #include <gtest/gtest.h>
 #include <spdlog/sinks/null_sink.h>
+#include <spdlog/sinks/ostream_sink.h>
 
 #include <chrono>
 #include <fstream>
 #include <random>
+#include <sstream>
 #include <thread>
 
 #include "actor/replay_sink.h"
@@ -327,6 +329,23 @@ TEST(ReplaySource, AfterACutConnectionAsksAgainForTheBatchesWhoseRepliesWereLost
     got = source.next(16, &out);
   EXPECT_TRUE(got) << "the learner asked again instead of waiting for replies that will never come";
   EXPECT_EQ(out.size(), 16);
+}
+
+TEST(ReplaySource, WarnsOfAReplayWhoseSamplesPerInsertAreNotWhatItsFlagsAskFor) {
+  ServerThread replay;  // 1 sample per insert
+  zmq::context_t context;
+  for (const double asked : {1.0, 16.0}) {
+    std::ostringstream out;
+    auto log = std::make_shared<spdlog::logger>("learner", std::make_shared<spdlog::sinks::ostream_sink_st>(out));
+    ReplaySource source(context, replay.learners(), identity(wire::ROLE_LEARNER, "learner"),
+                        {.wait_s = 0.2, .samples_per_insert = asked}, log);
+    TransitionBatch batch;
+    source.next(16, &batch);  // the handshake; nothing is stored, so no batch
+    const bool warned = out.str().find("samples 1 transitions per transition inserted, where this learner's "
+                                       "--batch-size x --utd asks for 16: it makes 0.0625 updates per env step") !=
+                        std::string::npos;
+    EXPECT_EQ(warned, asked == 16.0) << out.str();
+  }
 }
 
 TEST(ReplaySink, PacksBatchesWhileTheReplayTakesThemAsTheyComeAndStartsAMessageForEachPolicyVersion) {
