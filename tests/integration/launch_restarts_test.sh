@@ -1,12 +1,15 @@
 #!/usr/bin/env bash
 # (k) An actor of an es-launch run dies (kill -9) after running a while: es-launch starts it again under its id,
 # and it rejoins; one that dies within 10 s of its start is left down (a startup error would only fail again).
+# Then es-replay dies (kill -9): es-launch starts it again from its last snapshot, and the learner and the actor
+# left reconnect and train on.
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 run=$tmp/run
 base=$(free_base_port 3) || fail "no free ports for this scenario"
-spawn launch bash "$src/deploy/es-launch" --actors 2 --actor-restarts 1 --bin "$build" --run-dir "$run" \
-  --base-port "$base" --actor-args "--status-every 1" -- "${flags[@]}" --steps 100000000
+spawn launch bash "$src/deploy/es-launch" --actors 2 --restarts 1 --bin "$build" --run-dir "$run" \
+  --base-port "$base" --actor-args "--status-every 1" --replay-args "--snapshot-every-s 1" \
+  -- "${flags[@]}" --steps 100000000
 log=$run/logs/actor-1.log
 kill_actor_1() { kill -KILL "$(pgrep -f -- "es-actor .*--actor-id 1 --replay tcp://127.0.0.1:$base ")"; }
 connections() { grep -c "connected to es-replay" "$log" 2>/dev/null || echo 0; }
@@ -32,6 +35,15 @@ wait_until 20 "es-launch leaves the quickly failed actor-1 down" said "actor-1 f
 sleep 1
 [ "$(connections)" = 2 ] || fail "actor-1 was started a third time"
 ok "killed again within 10 s of its start, actor-1 was left down: $(grep -o 'actor-1 failed.*' "$tmp/launch.log")"
+
+updates() { csv_last "$run/train.csv" updates; }
+before=$(updates)
+kill -KILL "$(pgrep -f -- "es-replay .*--actor-bind tcp://127.0.0.1:$base ")"
+wait_until 20 "es-launch starts es-replay again" said "starting es-replay again (restart 1 of at most 1)"
+wait_until 20 "the new es-replay restores the snapshot" grep -q "restored [0-9]* transitions" "$run/logs/replay.log"
+wait_until 60 "the learner trains on (500 updates past $before)" updates_reach "$run/train.csv" $((before + 500))
+ok "es-replay, killed, was started again from $(grep -o 'restored [0-9]* transitions' "$run/logs/replay.log"), and" \
+  "the learner trained on: $before -> $(updates) updates"
 
 kill -TERM "${pid_of[launch]}"
 finish launch 60
