@@ -65,18 +65,23 @@ bool WeightSubscriber::poll(double timeout_s) {
     return false;
   }
   const wire::PolicyWeights& w = received->envelope.policy_weights();
-  if (w.version() <= version_) {
+  // A restarted learner numbers its weights from its checkpoint's updates again: a new incarnation starts over.
+  const bool restarted = version_ != 0 && w.learner_incarnation() != incarnation_;
+  if (w.version() <= version_ && !restarted) {
     if (w.version() < version_)
-      refuse("version " + std::to_string(w.version()) + " is older than the " + std::to_string(version_) +
-             " held (a learner started afresh? restart the actors)");
+      refuse("version " + std::to_string(w.version()) + " is older than the " + std::to_string(version_) + " held");
     return false;
   }
   if (const std::string reason = check(w); !reason.empty()) {
     refuse(reason);
     return false;
   }
+  if (restarted)
+    log_->info("weights from a restarted learner: version {} (learner update {}) after version {}", w.version(),
+               w.learner_updates(), version_);
   if (widths_.empty()) widths_.assign(w.layer_widths().begin(), w.layer_widths().end());
   std::swap(params_, incoming_);
+  incarnation_ = w.learner_incarnation();
   version_ = w.version();
   learner_updates_ = w.learner_updates();
   return true;
@@ -89,7 +94,9 @@ bool WeightSubscriber::wait_first(double timeout_s) {
 
 std::optional<uint64_t> WeightSubscriber::latest(uint64_t have_version, std::vector<float>* params) {
   poll();
-  if (version_ <= have_version) return std::nullopt;
+  const bool restarted = version_ != 0 && incarnation_ != handed_incarnation_;
+  if (version_ <= have_version && !restarted) return std::nullopt;
+  handed_incarnation_ = incarnation_;
   *params = params_;
   return version_;
 }

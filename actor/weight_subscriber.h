@@ -5,7 +5,8 @@
 // is refused, counted and logged, never applied. The layer widths of the first weights taken fix the policy's
 // shape (the actor builds its Policy from them, so it needs no --hidden); later weights must have the same.
 // A late-joining actor gets the current weights at once, since the publisher re-sends them to every new
-// subscription. Not thread-safe.
+// subscription. Versions grow, except that a restarted learner's (a new learner_incarnation) are taken from
+// wherever it starts numbering them. Not thread-safe.
 
 #include <cstdint>
 #include <memory>
@@ -51,6 +52,8 @@ class WeightSubscriber final : public PolicySource {
 
   std::vector<int> widths_;
   uint64_t version_ = 0;
+  uint64_t incarnation_ = 0;         // the learner's whose weights were taken last
+  uint64_t handed_incarnation_ = 0;  // the learner's whose weights latest() returned last
   uint64_t learner_updates_ = 0;
   std::vector<float> params_, incoming_;  // taken; being checked
   int64_t refused_ = 0;

@@ -27,11 +27,13 @@ class BatchSource {
   virtual bool next(int batch_size, TransitionBatch* out) = 0;
 };
 
-// Where an actor gets policy weights from. Versions increase; 0 means "no weights yet".
+// Where an actor gets policy weights from. Versions increase, but start over where the learner restarts from
+// its checkpoint; 0 means "no weights yet".
 class PolicySource {
  public:
   virtual ~PolicySource() = default;
-  // If a version newer than have_version exists, copies its flat parameters into *params and returns it.
+  // If a version newer than have_version exists (or a restarted learner's), copies its flat parameters into *params
+  // and returns it.
   virtual std::optional<uint64_t> latest(uint64_t have_version, std::vector<float>* params) = 0;
 };
 

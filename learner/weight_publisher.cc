@@ -19,6 +19,7 @@ WeightPublisher::WeightPublisher(zmq::context_t& context, const std::string& end
   w.set_obs_dim(static_cast<uint32_t>(me.obs_dim));
   w.set_act_dim(static_cast<uint32_t>(me.act_dim));
   w.set_algo(me.algo);
+  w.set_learner_incarnation(wire::random_incarnation());
   for (int width : layer_widths) w.add_layer_widths(static_cast<uint32_t>(width));
 }
 

@@ -97,6 +97,15 @@ double open_wait(const std::optional<Clock::time_point>& since, Clock::time_poin
   return since ? seconds(now - *since) : 0.0;
 }
 
+// The refusal of a Hello under a peer_id that a connected process of this role holds: clients say Hello again.
+std::string in_use(const std::string& peer_id, const char* role, uint64_t holder_incarnation, const char* advice) {
+  std::ostringstream why;
+  why << wire::kPeerIdInUse << " '" << printable(peer_id) << "' is held by another connected " << role
+      << " (incarnation " << std::hex << holder_incarnation << "): " << advice << "; saying Hello again until it is "
+      << "gone";
+  return why.str();
+}
+
 }  // namespace
 
 ReplayServer::ReplayServer(ReplayServerConfig config, std::shared_ptr<spdlog::logger> log)
@@ -289,7 +298,7 @@ void ReplayServer::on_learner_message(wire::Received& msg, Clock::time_point now
     const wire::Hello& hello = envelope.hello();
     const bool again = learner && learner->incarnation == hello.incarnation();
     std::string reason = check_hello(hello, wire::ROLE_LEARNER);
-    if (reason.empty()) forget_departed_learners(hello.peer_id(), rid);
+    if (reason.empty()) reason = check_learner_free(hello.peer_id(), rid);
     if (reason.empty() && !learner && learners_.size() >= kMaxLearners)
       reason = "too many learners (" + std::to_string(kMaxLearners) + ")";
     if (reason.empty()) {
@@ -385,11 +394,7 @@ std::string ReplayServer::check_peer_id_free(const std::string& peer_id, const s
     holder.accepted = false;  // gone (a killed actor): its counters stay until it is forgotten
     return "";
   }
-  std::ostringstream why;
-  why << wire::kPeerIdInUse << " '" << printable(peer_id) << "' is held by another connected actor (incarnation "
-      << std::hex << holder.incarnation << "): give each actor its own --actor-id; saying Hello again until it "
-      << "is gone";
-  return why.str();
+  return in_use(peer_id, "actor", holder.incarnation, "give each actor its own --actor-id");
 }
 
 // A ROUTER knows whether a routing id has a connection only when sending to it with ZMQ_ROUTER_MANDATORY; the
@@ -408,11 +413,16 @@ bool ReplayServer::connected(Side& side, const std::string& rid) {
 
 // A restarted learner comes back under a new routing id: its predecessor's record goes once its connection is seen
 // gone (at the new one's Hello, or at a later one), and with it the requests queued under it (serve() drops those
-// of a forgotten learner unanswered).
-void ReplayServer::forget_departed_learners(const std::string& peer_id, const std::string& rid) {
+// of a forgotten learner unanswered). While it is connected, the newcomer is refused for now: two learners of one
+// run would each train on half its samples.
+std::string ReplayServer::check_learner_free(const std::string& peer_id, const std::string& rid) {
   std::erase_if(learners_, [&](const auto& entry) {
     return entry.first != rid && entry.second.peer_id == peer_id && !connected(learner_side_, entry.first);
   });
+  for (const auto& [other, record] : learners_)
+    if (other != rid && record.peer_id == peer_id)
+      return in_use(peer_id, "learner", record.incarnation, "one learner per replay");
+  return "";
 }
 
 void ReplayServer::reply_hello(Side& side, const std::string& rid, const std::string& reason) {

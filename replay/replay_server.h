@@ -122,7 +122,8 @@ class ReplayServer {
   // Empty unless another connected actor holds peer_id (then the refusal's reason).
   std::string check_peer_id_free(const std::string& peer_id, const std::string& rid);
   bool connected(Side& side, const std::string& rid);
-  void forget_departed_learners(const std::string& peer_id, const std::string& rid);
+  // Forgets the departed learners of peer_id; empty unless a connected one holds it still (then the reason).
+  std::string check_learner_free(const std::string& peer_id, const std::string& rid);
   void reply_hello(Side& side, const std::string& routing_id, const std::string& reason);
   // An accepted HelloReply's account of what this routing id is still owed.
   void fill_owed(const Side& side, const std::string& routing_id, wire::HelloReply* reply);

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # (d) Kill es-learner (SIGKILL: no last checkpoint) some rows after a checkpoint, and start it again with --resume
 # while the replay and the actors carry on: it continues from the checkpoint, its metrics files first drop the
-# rows the dead learner wrote past it (env_steps never steps back down a file), and it trains on. Then a resume
-# that diverges stops without writing its checkpoint.
+# rows the dead learner wrote past it (env_steps never steps back down a file), it trains on, and the actors act
+# with its weights. Then a resume that diverges stops (status 3) without writing its checkpoint.
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 base=$(free_base_port 3) || fail "no free ports for this scenario"
@@ -71,6 +71,14 @@ for f in train.csv eval.csv fleet.csv; do
   monotone "$run/$f" || fail "$f steps back after the resume"
 done
 ok "train.csv, eval.csv and fleet.csv keep their env_steps in order: $before -> $(updates) updates"
+# Its weights are numbered from the checkpoint's updates again, below those the dead learner published last: the
+# actors act with them all the same.
+for i in 0 1; do
+  wait_until 20 "actor-$i acts with the resumed learner's weights" \
+    grep -q "weights from a restarted learner" "$tmp/actor-$i.log"
+  ! grep -q "is older than" "$tmp/actor-$i.log" || fail "actor-$i refused the resumed learner's weights"
+done
+ok "actor-0 $(grep -o 'weights from a restarted learner: .*' "$tmp/actor-0.log" | head -n 1)"
 
 kill -TERM "${pid_of[learner-again]}"
 finish learner-again 60
@@ -81,7 +89,7 @@ finish learner-again 60
 cp "$run/checkpoints/latest.ckpt" "$tmp/ckpt.before"
 spawn diverged "$learner_bin" --resume "$run" "${learner_flags[@]}" --critic-lr 10000 --actor-lr 10000
 finish diverged 60
-[ "$exit_status" = 1 ] || fail "the diverging learner exited with status $exit_status"
+[ "$exit_status" = 3 ] || fail "the diverging learner exited with status $exit_status"
 grep -q "es-learner: error: training diverged at update [0-9]*: " "$tmp/diverged.log" ||
   fail "the diverging learner did not say it diverged: $(tail -n 1 "$tmp/diverged.log")"
 grep -q "\[error\] training diverged at update" "$run/log.txt" || fail "log.txt does not say why the learner ended"

@@ -337,7 +337,8 @@ TEST(ReplaySource, WarnsOfAReplayWhoseSamplesPerInsertAreNotWhatItsFlagsAskFor) 
   for (const double asked : {1.0, 16.0}) {
     std::ostringstream out;
     auto log = std::make_shared<spdlog::logger>("learner", std::make_shared<spdlog::sinks::ostream_sink_st>(out));
-    ReplaySource source(context, replay.learners(), identity(wire::ROLE_LEARNER, "learner"),
+    // Each its own peer_id: the first one's connection may not be seen gone when the second says Hello.
+    ReplaySource source(context, replay.learners(), identity(wire::ROLE_LEARNER, "learner-" + std::to_string(asked)),
                         {.wait_s = 0.2, .samples_per_insert = asked}, log);
     TransitionBatch batch;
     source.next(16, &batch);  // the handshake; nothing is stored, so no batch
@@ -467,6 +468,52 @@ TEST(Weights, ALateSubscriberGetsTheCurrentWeightsAtOnce) {
   EXPECT_EQ(subscriber.layer_widths(), widths);
   EXPECT_EQ(subscriber.learner_updates(), 6u);
   EXPECT_FALSE(subscriber.latest(7, &received)) << "nothing newer than what the actor holds";
+}
+
+// Polls publisher and subscriber until latest(have) hands over weights, for up to 5 s.
+std::optional<uint64_t> await_weights(WeightPublisher& publisher, WeightSubscriber& subscriber, uint64_t have,
+                                      std::vector<float>* params) {
+  for (auto until = std::chrono::steady_clock::now() + 5s; std::chrono::steady_clock::now() < until;) {
+    publisher.poll();
+    if (const auto version = subscriber.latest(have, params)) return version;
+    std::this_thread::sleep_for(10ms);
+  }
+  return std::nullopt;
+}
+
+TEST(Weights, ARestartedLearnersWeightsAreTakenThoughTheirVersionsStartLower) {
+  zmq::context_t context;
+  const std::vector<int> widths{kObs, 4, kAct};
+  const auto count = static_cast<size_t>(nn::parameter_count(policy_spec_from_widths(widths, kAct)));
+  auto first = bind_publisher(context, "Hopper-v2", widths);
+  const std::string at = first->endpoint();
+  first->publish(501, 500, std::vector<float>(count, 0.5f));
+  WeightSubscriber subscriber(context, at, identity(wire::ROLE_ACTOR, "actor-0"), quiet_log());
+  std::vector<float> received;
+  ASSERT_EQ(await_weights(*first, subscriber, 0, &received), 501u);
+
+  // The learner dies and is started again from its checkpoint at update 300, on the same endpoint (free once
+  // ZeroMQ's I/O thread has closed the first's listener).
+  first.reset();
+  std::unique_ptr<WeightPublisher> restarted;
+  for (auto until = std::chrono::steady_clock::now() + 5s; !restarted;) {
+    try {
+      restarted = std::make_unique<WeightPublisher>(context, at, identity(wire::ROLE_LEARNER, "learner", "Hopper-v2"),
+                                                    widths, quiet_log());
+    } catch (const std::runtime_error&) {
+      if (std::chrono::steady_clock::now() > until) throw;
+      std::this_thread::sleep_for(10ms);
+    }
+  }
+  WeightPublisher& second = *restarted;
+  second.publish(301, 300, std::vector<float>(count, -0.25f));
+  EXPECT_EQ(await_weights(second, subscriber, 501, &received), 301u) << "the restarted learner's weights act";
+  EXPECT_EQ(received, std::vector<float>(count, -0.25f));
+  EXPECT_EQ(subscriber.learner_updates(), 300u);
+  EXPECT_EQ(subscriber.refused(), 0);
+  EXPECT_FALSE(subscriber.latest(301, &received)) << "nothing newer than what the actor holds";
+  second.publish(401, 400, std::vector<float>(count, 1.0f));
+  EXPECT_EQ(await_weights(second, subscriber, 301, &received), 401u);
 }
 
 // Publishes version 1 of these weights until a subscriber of the Hopper-v2 actor has either taken or refused them.

@@ -249,6 +249,18 @@ TEST(ReplayServer, AnswersPipelinedRequestsInOrder) {
   }
 }
 
+// Says Hello as this learner until it is accepted (a predecessor's connection closes asynchronously), for up to 1 s.
+bool hello_until_accepted(Peer& learner, const std::string& peer_id, uint64_t incarnation) {
+  for (int i = 0; i < 100; ++i) {
+    learner.send(hello(wire::ROLE_LEARNER, peer_id, incarnation));
+    const wire::HelloReply reply = learner.hello_reply();
+    if (reply.accepted()) return true;
+    EXPECT_EQ(reply.reason().rfind(wire::kPeerIdInUse, 0), 0u) << reply.reason();
+    std::this_thread::sleep_for(10ms);
+  }
+  return false;
+}
+
 // A restarted es-learner comes back under a new routing id (wire::routing_id): the requests its predecessor
 // queued are dropped once its connection is gone, not served to nobody out of the sampling budget.
 TEST(ReplayServer, ALearnerBackUnderANewRoutingIdDropsItsPredecessorsRequests) {
@@ -264,27 +276,50 @@ TEST(ReplayServer, ALearnerBackUnderANewRoutingIdDropsItsPredecessorsRequests) {
   for (uint64_t id = 1; id <= 4; ++id) before->send(sample_request(id, 8));
   ASSERT_TRUE(eventually(*server, [](const ReplayServerStats& st) { return st.queued_requests == 4; }));
   before.reset();
-  // Its connection closes asynchronously: the replay may see the new one's Hello first, and a later one then. Each
-  // round adds a request, so stats showing it are stats from after that round's Hello.
   Peer after(context, server->learner_endpoint(), "learner/2");
-  uint64_t rounds = 0;
-  bool alone = false;
-  while (rounds < 50 && !alone) {
-    after.send(hello(wire::ROLE_LEARNER, "learner", 2));
-    ASSERT_TRUE(after.hello_reply().accepted());
-    after.send(sample_request(11 + rounds, 8));
-    const uint64_t queued = 4 + ++rounds;
-    ASSERT_TRUE(eventually(*server, [&](const ReplayServerStats& st) { return st.queued_requests == queued; }));
-    alone = server->stats().learners == 1;
-    if (!alone) std::this_thread::sleep_for(10ms);
-  }
-  ASSERT_TRUE(alone) << "the departed learner was never forgotten";
+  ASSERT_TRUE(hello_until_accepted(after, "learner", 2)) << "the departed learner was never forgotten";
+  for (uint64_t id = 11; id <= 13; ++id) after.send(sample_request(id, 8));
   actor.send(transitions(1, numbered(0, 20)));
   ASSERT_TRUE(actor.ack().accepted());
-  for (uint64_t r = 0; r < rounds; ++r) EXPECT_EQ(after.sample_reply().request_id(), 11 + r);
+  for (uint64_t id = 11; id <= 13; ++id) EXPECT_EQ(after.sample_reply().request_id(), id);
   EXPECT_TRUE(eventually(*server, [](const ReplayServerStats& st) { return st.queued_requests == 0; }));
-  EXPECT_EQ(server->stats().sampled, 8 * rounds) << "the departed learner's requests were served";
+  EXPECT_EQ(server->stats().sampled, 8u * 3) << "the departed learner's requests were served";
   EXPECT_EQ(server->stats().learners, 1u);
+}
+
+// Two learners on one replay (two es-learner runs given its endpoint) would each train on half its samples: the
+// second is refused, for now, while the first is connected, and the first is served on.
+TEST(ReplayServer, RefusesASecondLearnerWhileTheFirstIsConnected) {
+  zmq::context_t context(1);
+  RunningServer server(config());
+  Peer actor(context, server->actor_endpoint(), "actor-0/1");
+  actor.send(hello(wire::ROLE_ACTOR, "actor-0"));
+  ASSERT_TRUE(actor.hello_reply().accepted());
+  actor.send(transitions(1, numbered(0, 10)));
+  ASSERT_TRUE(actor.ack().accepted());
+  auto first = std::make_unique<Peer>(context, server->learner_endpoint(), "learner/1");
+  first->send(hello(wire::ROLE_LEARNER, "learner", 1));
+  ASSERT_TRUE(first->hello_reply().accepted());
+  Peer second(context, server->learner_endpoint(), "learner/2");
+  second.send(hello(wire::ROLE_LEARNER, "learner", 2));
+  const wire::HelloReply refused = second.hello_reply();
+  EXPECT_FALSE(refused.accepted());
+  EXPECT_EQ(refused.reason().rfind(wire::kPeerIdInUse, 0), 0u) << refused.reason();
+  EXPECT_NE(refused.reason().find("'learner' is held by another connected learner (incarnation 1): one learner per "
+                                  "replay"),
+            std::string::npos)
+      << refused.reason();
+  EXPECT_TRUE(first->hello_reply().accepted()) << "the probe of its connection: the HelloReply it had";
+  first->send(sample_request(1, 4));
+  EXPECT_EQ(first->sample_reply().count(), 4u) << "the holder is served on";
+  EXPECT_EQ(server->stats().learners, 1u);
+  EXPECT_TRUE(
+      eventually(*server, [](const ReplayServerStats& st) { return st.refusals[Refusal::kIncompatible] == 1; }));
+
+  first.reset();  // its process is gone: the connection closes
+  ASSERT_TRUE(hello_until_accepted(second, "learner", 2)) << "the peer_id stayed held after its holder was gone";
+  second.send(sample_request(2, 4));
+  EXPECT_EQ(second.sample_reply().count(), 4u);
 }
 
 TEST(ReplayServer, ARestartedLearnerStartsWithAnEmptyRequestQueue) {
@@ -392,9 +427,8 @@ TEST(ReplayServer, AtTheEndOfARunHeldInsertsLandAndActorsAreToldToStopUntilALear
   c.actor.send(transitions(8, numbered(64, 8)));
   EXPECT_TRUE(c.actor.ack().run_finished()) << "the learner that finished is no resumed run";
 
-  Peer resumed(c.context, c.server->learner_endpoint(), "learner-0/2");
-  resumed.send(hello(wire::ROLE_LEARNER, "learner-0", 2));
-  EXPECT_TRUE(resumed.hello_reply().accepted());
+  c.learner.send(hello(wire::ROLE_LEARNER, "learner-0", 2));  // resumed (here under the same routing id)
+  EXPECT_TRUE(c.learner.hello_reply().accepted());
   c.actor.send(transitions(9, numbered(72, 8)));
   EXPECT_FALSE(c.actor.receive(150ms)) << "a resumed run's limiter holds the insert again";
   EXPECT_TRUE(eventually(*c.server, [](const ReplayServerStats& s) { return s.held_inserts == 1 && !s.run_finished; }));
