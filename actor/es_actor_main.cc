@@ -21,13 +21,19 @@
 
 namespace {
 
-// Actor i's random streams are stream kActorStreams + i of the run seed, apart from es-train's and the learner's.
+// Actor i's random streams are stream kActorStreams + i of the run seed, apart from es-train's and the learner's;
+// started again for the r-th time, stream kActorStreams + i + 2^32 r, so that it does not repeat its predecessor's
+// resets and noise.
 constexpr uint64_t kActorStreams = 1000;
+uint64_t actor_stream(int actor_id, int restart_count) {
+  return kActorStreams + static_cast<uint64_t>(actor_id) + (static_cast<uint64_t>(restart_count) << 32);
+}
 
 struct ActorFlags {
   std::string replay = "tcp://127.0.0.1:5555";
   std::string learner = "tcp://127.0.0.1:5557";
   int actor_id = 0;
+  int restart_count = 0;
   int window = es::ReplaySinkOptions{}.window;
   // Small batches keep the weight lag short: while the replay's limiter holds actors back, each actor has a batch
   // waiting there, in a message of its own (on Hopper with 2 actors, 16 per message and weights published every 10
@@ -52,6 +58,10 @@ void add_actor_flags(CLI::App& app, ActorFlags& f) {
   app.add_option("--replay", f.replay, "es-replay's actor endpoint")->capture_default_str()->configurable(false);
   app.add_option("--learner", f.learner, "es-learner's weights endpoint")->capture_default_str()->configurable(false);
   app.add_option("--actor-id", f.actor_id, "This actor's number: its peer id is actor-<id>, its seed stream 1000+id")
+      ->capture_default_str()->configurable(false)->check(es::non_negative());
+  app.add_option("--restart-count", f.restart_count,
+                 "Times this actor id was started before in this run (es-launch counts them): each start draws random "
+                 "streams of its own")
       ->capture_default_str()->configurable(false)->check(es::non_negative());
   app.add_option("--window", f.window,
                  "Unacknowledged batches in flight before the actor blocks (one while the replay's limiter holds them)")
@@ -121,8 +131,9 @@ int main(int argc, char** argv) {
          .connection = {.silence_s = flags.replay_timeout_s}},
         log, stop);
     es::WeightSubscriber weights(context, flags.learner, me, log);
-    log->info("{} on {}: transitions to es-replay at {}, weights from es-learner at {}", peer_id, config.env,
-              flags.replay, flags.learner);
+    const uint64_t stream = actor_stream(flags.actor_id, flags.restart_count);
+    log->info("{} on {}: transitions to es-replay at {}, weights from es-learner at {}; random stream {} of seed {}",
+              peer_id, config.env, flags.replay, flags.learner, stream, config.seed);
     sink.connect(flags.connect_timeout_s);
     es::wait_patiently([&] { return sink.run_finished() || weights.wait_first(0.1); },
                        "weights from es-learner at " + flags.learner, flags.connect_timeout_s, stop, *log);
@@ -134,8 +145,7 @@ int main(int argc, char** argv) {
     es::ActorLoop actor(std::move(envs),
                         es::Policy(es::policy_spec_from_widths(weights.layer_widths(), spec.act_dim),
                                    es::ActionBox(spec.action_low, spec.action_high)),
-                        exploration, es::Rng::derive(config.seed, kActorStreams + flags.actor_id).next_u64(),
-                        flags.transitions_per_message);
+                        exploration, es::Rng::derive(config.seed, stream).next_u64(), flags.transitions_per_message);
     int64_t episodes = 0;
     double last_return = 0;
     const auto status = [&] {

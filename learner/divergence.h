@@ -16,6 +16,15 @@ class TrainingDiverged : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// es-train's and es-learner's exit status for a diverged run, told apart from other failures: es-launch does not
+// start such a learner again, since it would diverge again.
+inline constexpr int kDivergedExitStatus = 3;
+
+// The exit status for a run that failed with e: kDivergedExitStatus for TrainingDiverged, 1 otherwise.
+inline int failure_exit_status(const std::exception& e) {
+  return dynamic_cast<const TrainingDiverged*>(&e) ? kDivergedExitStatus : 1;
+}
+
 // Throws TrainingDiverged naming the first of the update's figures that is not finite. The NaN that marks an
 // update without an actor step (actor_loss) or without a disagreement measured (ensemble_std) passes.
 void check_update_finite(const UpdateStats& stats, int64_t update);

@@ -4,6 +4,7 @@
 #include "common/error_line.h"
 #include "learner/command_line.h"
 #include "learner/distributed_learner.h"
+#include "learner/divergence.h"
 
 namespace {
 
@@ -43,6 +44,6 @@ int main(int argc, char** argv) {
   } catch (const std::exception& e) {
     es::print_error("es-learner", e.what());
     if (log) es::log_run_error(*log, e.what());
-    return 1;
+    return es::failure_exit_status(e);
   }
 }

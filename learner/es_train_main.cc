@@ -3,6 +3,7 @@
 
 #include "common/error_line.h"
 #include "learner/command_line.h"
+#include "learner/divergence.h"
 #include "learner/offline_trainer.h"
 #include "learner/trainer.h"
 
@@ -28,6 +29,6 @@ int main(int argc, char** argv) {
   } catch (const std::exception& e) {
     es::print_error("es-train", e.what());
     if (log) es::log_run_error(*log, e.what());
-    return 1;
+    return es::failure_exit_status(e);
   }
 }

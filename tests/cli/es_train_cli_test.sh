@@ -109,7 +109,7 @@ dir=$tmp/diverged
 reckless=(--steps 3000 --start-steps 1000 --checkpoint-every 1000 --eval-every 1000 --eval-episodes 1 --threads 1)
 timeout 60 "$program" "${reckless[@]}" --run-dir "$dir" --critic-lr 10000 --actor-lr 10000 >"$tmp/out" 2>&1
 rc=$?
-if [ $rc -ne 1 ] || ! grep -q "^es-train: error: training diverged at update [0-9]*: " "$tmp/out"; then
+if [ $rc -ne 3 ] || ! grep -q "^es-train: error: training diverged at update [0-9]*: " "$tmp/out"; then
   fail_check "a diverging es-train exited with status $rc: $(tail -n 1 "$tmp/out")"
 elif ! grep -q "\[error\] training diverged at update" "$dir/log.txt"; then
   fail_check "log.txt does not say why the diverged run ended"
