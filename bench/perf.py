@@ -17,8 +17,8 @@ Sections (each figure is a median of several repeats, or of several windows of o
             the actor's own recorded ones); with 1 and 4 envs per actor (es-actor --envs); acting with a freshly
             initialized policy and with a trained one (bench/policies/, from es-train runs), whose controls make
             other physics; its ratios are medians of each round's own ratio
-  replay    es-replay over loopback: ingest with 1/2/4 connections, learner sampling, p50/p99 latency of a
-            256-batch, bytes per stored transition
+  replay    es-replay over loopback: ingest with 1/2/4 connections, and with its journal on (as es-launch runs
+            it), learner sampling, p50/p99 latency of a 256-batch, bytes per stored transition
   e2e       deploy/es-launch with 1 and 2 actors: env steps/s, updates/s, weight lag, policy age (fleet.csv)
   train     single-process es-train on Hopper: wall time per 10k steps after the start phase (train.csv)
   offline   es-train --dataset: ES-TD3+BC gradient steps on a Hopper dataset (es-collect), projected to 1M, against
@@ -311,14 +311,14 @@ def replay(p, tmp):
     capacity = 2_000_000
     actor_port, learner_port = free_ports(2)
     bench = bin_path("bench/replay_bench")
-    ingest, sample, memory_points = [], [], []
+    ingest, sample, memory_points, journaled = [], [], [], []
     with spawned(replay_cmd(env, actor_port, learner_port, capacity), os.path.join(tmp, "replay.log")) as proc:
         def size_and_rss():
             size = run_json([bench, "sample", "--replay", f"tcp://127.0.0.1:{learner_port}", "--env", env,
                              "--seconds", "0", "--batch-size", "1", "--latency-requests", "1"])[0]["replay_size"]
             return size, rss_bytes(proc.pid)
-        def ingest_run(n, per_message, seconds):
-            return run_json([bench, "ingest", "--replay", f"tcp://127.0.0.1:{actor_port}", "--actors", str(n),
+        def ingest_run(n, per_message, seconds, port=actor_port):
+            return run_json([bench, "ingest", "--replay", f"tcp://127.0.0.1:{port}", "--actors", str(n),
                              "--transitions-per-message", str(per_message), "--env", env, "--seconds", str(seconds)])
         # A first fill well below the capacity (one timed ingest alone can fill it), so the slope spans two levels.
         ingest_run(1, 16, 0.05)
@@ -330,14 +330,30 @@ def replay(p, tmp):
                     ingest += ingest_run(n, per_message, p["replay_s"])
             sample += run_json([bench, "sample", "--replay", f"tcp://127.0.0.1:{learner_port}", "--env", env,
                                 "--seconds", str(p["replay_s"])])
+            # As es-launch runs it: a snapshot path, so every stored batch is journaled before its ack. A replay of
+            # its own per round, its journal on this disk and deleted after, so that the rounds' journals do not
+            # pile up into the kernel's dirty-page limit (a disk's bandwidth, not the replay's work).
+            journal_dir = os.path.join(tmp, f"journal-{r}")
+            os.makedirs(journal_dir)
+            j_actor, j_learner = free_ports(2)
+            with spawned(replay_cmd(env, j_actor, j_learner, capacity) +
+                         ["--snapshot-path", os.path.join(journal_dir, "replay.snap")],
+                         os.path.join(tmp, f"replay-journal-{r}.log")):
+                for per_message in (16, 256):
+                    journaled += ingest_run(1, per_message, p["replay_s"], port=j_actor)
+            shutil.rmtree(journal_dir)
         memory_points.append(size_and_rss())
     (size0, rss0), (size1, rss1) = memory_points
     rows = [{"actors": n, "transitions_per_message": m,
              "transitions_per_s": median([x["transitions_per_s"] for x in ingest
                                           if x["actors"] == n and x["transitions_per_message"] == m])}
             for m in (16, 256) for n in (1, 2, 4)]
+    journal_rows = [{"actors": 1, "transitions_per_message": m,
+                     "transitions_per_s": median([x["transitions_per_s"] for x in journaled
+                                                  if x["transitions_per_message"] == m])}
+                    for m in (16, 256)]
     return {
-        "env": env, "ingest": rows,
+        "env": env, "ingest": rows, "ingest_journaled": journal_rows,
         "sample_transitions_per_s": median([x["transitions_per_s"] for x in sample]),
         "p50_ms": median([x["p50_ms"] for x in sample]), "p99_ms": median([x["p99_ms"] for x in sample]),
         # The ring buffer's layout: obs, next_obs, action, reward, terminated, truncated, all float32.
@@ -525,6 +541,13 @@ def report(info, profile, res):
             lines.append(f"  {name:<40}{i['transitions_per_s'] / 1e6:>8.2f} M/s  " +
                          check(f"replay {name}", f"{i['transitions_per_s'] / 1e6:.2f} M/s", ">=1 M/s",
                                i["transitions_per_s"] >= REPLAY_MIN_RATE))
+        plain = {(i["actors"], i["transitions_per_message"]): i["transitions_per_s"] for i in R["ingest"]}
+        for i in R.get("ingest_journaled", []):
+            name = f"ingest, 1 connection(s) x {i['transitions_per_message']}/msg, journaled"
+            ratio = i["transitions_per_s"] / plain[(1, i["transitions_per_message"])]
+            lines.append(f"  {name:<40}{i['transitions_per_s'] / 1e6:>8.2f} M/s  " +
+                         check(f"replay {name}", f"{i['transitions_per_s'] / 1e6:.2f} M/s", ">=1 M/s",
+                               i["transitions_per_s"] >= REPLAY_MIN_RATE) + f"  ({ratio:.2f}x unjournaled)")
         lines.append(f"  {'sampled by a learner, 256-batches':<40}{R['sample_transitions_per_s'] / 1e6:>8.2f} M/s  " +
                      check("replay sampled", f"{R['sample_transitions_per_s'] / 1e6:.2f} M/s", ">=1 M/s",
                            R["sample_transitions_per_s"] >= REPLAY_MIN_RATE))

@@ -10,6 +10,7 @@ target_link_libraries(es_replay PUBLIC es_common)
 add_library(es_replay_server STATIC
   actor_table.cc
   background_snapshot.cc
+  journal.cc
   refusals.cc
   replay_server.cc
   snapshot.cc

@@ -28,6 +28,17 @@ ActorRecord* ActorTable::hello(const std::string& routing_id, const wire::Hello&
   return &a;
 }
 
+ActorRecord& ActorTable::restored(const std::string& routing_id, const std::string& peer_id, uint64_t incarnation) {
+  ActorRecord& a =
+      actors_.try_emplace(routing_id, ActorRecord{.peer_id = peer_id, .incarnation = incarnation}).first->second;
+  if (a.incarnation != incarnation) {
+    a.incarnation = incarnation;
+    a.last_sequence = 0;
+  }
+  a.last_seen = std::chrono::steady_clock::now();
+  return a;
+}
+
 const std::string* ActorTable::holder_of(const std::string& peer_id, const std::string& routing_id) const {
   for (const auto& [rid, a] : actors_)
     if (a.accepted && a.peer_id == peer_id && rid != routing_id) return &rid;

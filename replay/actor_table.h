@@ -53,6 +53,9 @@ class ActorTable {
   // incarnation is new. A Hello repeating the known incarnation keeps the sequence.
   ActorRecord* hello(const std::string& routing_id, const wire::Hello& hello,
                      std::chrono::steady_clock::time_point now);
+  // The record of an actor whose batch a journal holds (replay/journal.h), made as a Hello would but not accepted:
+  // the actor says Hello again to the restored replay. A new incarnation starts its sequence again.
+  ActorRecord& restored(const std::string& routing_id, const std::string& peer_id, uint64_t incarnation);
   // Checks sequence against the record and, unless stale, advances it (counting any gap).
   SequenceCheck advance(ActorRecord& actor, uint64_t sequence);
   // Books a stored batch: counters, policy version and its finished episodes (the oldest dropped past kMaxEpisodes).

@@ -26,6 +26,7 @@ struct ReplayFlags {
   std::string snapshot_path;
   double snapshot_every_s = 300;
   bool restore = false;
+  bool journal = true;
 };
 
 // How far, in env steps, the learner may run ahead of or behind the exact ratio by default: about one Hopper
@@ -47,7 +48,11 @@ void add_replay_flags(CLI::App& app, ReplayFlags& f) {
   app.add_option("--snapshot-path", f.snapshot_path, "Snapshot file (default: <run-dir>/replay.snap with --run-dir)");
   app.add_option("--snapshot-every-s", f.snapshot_every_s, "Seconds between snapshots (0: only the final one)")
       ->capture_default_str();
-  app.add_flag("--restore", f.restore, "Start from the snapshot (which must exist)");
+  app.add_flag("--restore", f.restore, "Start from the snapshot and the journal after it (either must exist)");
+  app.add_flag("--journal,!--no-journal", f.journal,
+               "Append every stored batch to <snapshot>.journal.<n> before acknowledging it, so that a replay that "
+               "dies loses nothing acknowledged since its last snapshot")
+      ->capture_default_str();
 }
 
 // Fills the defaults that derive from the training flags and checks them; throws std::invalid_argument. The
@@ -92,6 +97,7 @@ es::ReplayServerConfig resolve(const ReplayFlags& f, const es::TrainConfig& trai
                                              : std::string();
   c.snapshot_every_s = f.snapshot_every_s;
   c.restore = f.restore;
+  c.journal = f.journal;
   c.accept_env_change = train.accept_env_change;
   return c;
 }

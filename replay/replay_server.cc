@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <stdexcept>
@@ -33,6 +34,8 @@ std::vector<std::string> warning_kinds() {
   return kinds;
 }
 
+std::string journal_prefix(const ReplayServerConfig& c) { return c.snapshot_path + ".journal"; }
+
 ReplayState initial_state(const ReplayServerConfig& c, spdlog::logger& log) {
   if (c.max_unacked < 1) throw std::invalid_argument("max unacked batches per actor must be at least 1");
   if (c.max_queued < 1) throw std::invalid_argument("max queued sample requests per learner must be at least 1");
@@ -40,17 +43,44 @@ ReplayState initial_state(const ReplayServerConfig& c, spdlog::logger& log) {
   if (!c.restore) return ReplayState(c.shape);
   if (c.snapshot_path.empty())
     throw std::invalid_argument("--restore needs a snapshot path (--snapshot-path or --run-dir)");
-  if (!std::filesystem::exists(c.snapshot_path))
-    throw std::runtime_error("--restore: no snapshot at " + c.snapshot_path);
+  const std::string journal = journal_prefix(c);
+  const bool has_snapshot = std::filesystem::exists(c.snapshot_path);
+  if (!has_snapshot && journal_segments(journal).empty())
+    throw std::runtime_error("--restore: no snapshot at " + c.snapshot_path + ", nor a journal at " + journal + ".*");
   const auto start = Clock::now();
-  ReplayState state = read_snapshot(c.snapshot_path, c.shape, c.accept_env_change);
+  // A replay that died before its first snapshot has its journal alone.
+  ReplayState state =
+      has_snapshot ? read_snapshot(c.snapshot_path, c.shape, c.accept_env_change) : ReplayState(c.shape);
   if (digests_differ(state.env_digest, c.shape.env_digest))
     log.warn("{}: going on (--accept-env-change); the buffer holds both envs' transitions until the old ones are "
              "overwritten", env_change("the replay snapshot", state.env_digest, c.shape.env_digest));
   state.env_digest = c.shape.env_digest;  // what the next snapshot's new transitions come from
-  log.info("restored {} transitions ({} inserted, {} sampled, {} actors) from {} in {:.2f} s", state.buffer.size(),
-           state.buffer.total_added(), state.sampled, state.actors.size(), c.snapshot_path,
-           std::chrono::duration<double>(Clock::now() - start).count());
+  if (has_snapshot)
+    log.info("restored {} transitions ({} inserted, {} sampled, {} actors) from {} in {:.2f} s", state.buffer.size(),
+             state.buffer.total_added(), state.sampled, state.actors.size(), c.snapshot_path,
+             std::chrono::duration<double>(Clock::now() - start).count());
+  const JournalSummary read =
+      read_journal(journal, {.env_id = c.shape.env_id, .obs_dim = c.shape.obs_dim, .act_dim = c.shape.act_dim},
+                   state.buffer.total_added(), [&](JournalRecord& r) {
+                     ActorRecord& actor = state.actors.restored(r.routing_id, r.peer_id, r.incarnation);
+                     state.actors.advance(actor, r.meta.sequence());
+                     store_batch(state, actor, r.meta, r.batch);
+                   });
+  // Samples are not journaled. The learner sampled at the ratio meanwhile, within the limiter's tolerance, so the
+  // journal's inserts take the balance to the window's top at most, rather than owe the learner their samples again.
+  if (const double over = state.limiter.diff() - state.limiter.max_diff(); over > 0)
+    state.limiter.sampled(static_cast<int64_t>(std::ceil(over)));
+  if (read.segments > 0)
+    log.info(
+        "read {} transitions in {} batches stored after {} from the journal ({} segments): {} transitions "
+        "({} inserted) in all",
+        read.transitions, read.batches, has_snapshot ? "the snapshot" : "the start", read.segments, state.buffer.size(),
+        state.buffer.total_added());
+  if (!read.stopped.empty())
+    log.warn(
+        "the journal ends early: {}; what it held after that is lost (a torn last record is a batch never "
+        "acknowledged)",
+        read.stopped);
   return state;
 }
 
@@ -142,6 +172,12 @@ ReplayServer::ReplayServer(ReplayServerConfig config, std::shared_ptr<spdlog::lo
   bind_or_throw(learner_side_.socket, config_.learner_bind, "--learner-bind");
   actor_endpoint_ = actor_side_.socket.get(zmq::sockopt::last_endpoint);
   learner_endpoint_ = learner_side_.socket.get(zmq::sockopt::last_endpoint);
+  // Once the sockets are bound (a replay refused its port leaves no segment behind), past the segments restored.
+  if (config_.journal && !config_.snapshot_path.empty())
+    journal_ =
+        std::make_unique<JournalWriter>(journal_prefix(config_), JournalHeader{.env_id = config_.shape.env_id,
+                                                                               .obs_dim = config_.shape.obs_dim,
+                                                                               .act_dim = config_.shape.act_dim});
   const auto now = Clock::now();
   next_snapshot_ = now + duration(config_.snapshot_every_s);
   next_tick_ = now + kTickEvery;
@@ -486,9 +522,13 @@ bool ReplayServer::may_insert() const { return run_finished_ || state_.limiter.c
 
 void ReplayServer::store(const std::string& rid, ActorRecord& actor, const wire::Transitions& meta,
                          const TransitionBatch& batch, bool held) {
-  state_.buffer.add(batch);
-  state_.limiter.inserted(batch.size());
-  state_.actors.stored(actor, meta);
+  const int64_t before = state_.buffer.total_added();
+  store_batch(state_, actor, meta, batch);
+  // Journaled before the ack: an acknowledged batch outlives this process.
+  if (journal_)
+    if (const std::string error = journal_->append(rid, actor.peer_id, actor.incarnation, before, meta, batch);
+        !error.empty())
+      journal_failed(error);
   ack(rid, meta.sequence(), {}, held);
 }
 
@@ -561,7 +601,7 @@ void ReplayServer::periodic(Clock::time_point now) {
                held_.size(), requests_.size(), state_.actors.size(), learners_.size(), state_.refusals.total,
                state_.actors.lost_batches(), run_finished_ ? "; the run is finished" : "");
   }
-  if (auto outcome = background_.poll()) record_snapshot(*outcome);
+  if (auto outcome = background_.poll()) record_snapshot(*outcome, background_covers_);
   if (!config_.snapshot_path.empty() && config_.snapshot_every_s > 0 && now >= next_snapshot_) {
     next_snapshot_ = now + duration(config_.snapshot_every_s);
     if (!background_.running()) start_periodic_snapshot();  // else one is still being written: this one waits
@@ -569,13 +609,29 @@ void ReplayServer::periodic(Clock::time_point now) {
 }
 
 void ReplayServer::start_periodic_snapshot() {
+  const uint64_t covered = rotate_journal();
   try {
     background_.start(config_.snapshot_path, state_);
+    background_covers_ = covered;
     return;
   } catch (const std::runtime_error& e) {
     log_->warn("{}; writing it on the serving thread instead", e.what());
   }
-  record_snapshot(write_snapshot_here());
+  record_snapshot(write_snapshot_here(), covered);
+}
+
+uint64_t ReplayServer::rotate_journal() {
+  if (!journal_) return 0;
+  std::string error;
+  const uint64_t closed = journal_->rotate(&error);
+  if (!error.empty()) journal_failed(error);
+  return closed;
+}
+
+void ReplayServer::journal_failed(const std::string& error) {
+  ++journal_failures_;
+  log_->error("the journal failed: {}; until the next snapshot, a replay that died would lose the batches it stores",
+              error);
 }
 
 SnapshotOutcome ReplayServer::write_snapshot_here() {
@@ -592,13 +648,14 @@ SnapshotOutcome ReplayServer::write_snapshot_here() {
 
 // A failed periodic snapshot (a full disk) is worth a loud log line, not the replay's life; the final one's error
 // is thrown before it gets here.
-void ReplayServer::record_snapshot(const SnapshotOutcome& outcome) {
+void ReplayServer::record_snapshot(const SnapshotOutcome& outcome, uint64_t covered) {
   if (!outcome.error.empty()) {
     ++failed_snapshots_;
     log_->error("periodic snapshot failed: {}", outcome.error);
   } else {
     ++snapshots_;
     last_snapshot_s_ = outcome.seconds;
+    if (journal_) journal_->drop_through(covered);
     log_->info("snapshot of {} transitions written to {} in {:.2f} s", outcome.transitions, config_.snapshot_path,
                outcome.seconds);
   }
@@ -608,9 +665,10 @@ void ReplayServer::record_snapshot(const SnapshotOutcome& outcome) {
 void ReplayServer::snapshot() {
   if (config_.snapshot_path.empty()) return;
   background_.cancel();  // older than this one, which would otherwise race it for the file
+  const uint64_t covered = rotate_journal();
   const SnapshotOutcome outcome = write_snapshot_here();
   if (!outcome.error.empty()) throw std::runtime_error(outcome.error);
-  record_snapshot(outcome);
+  record_snapshot(outcome, covered);
 }
 
 void ReplayServer::publish_stats(Clock::time_point now) {
@@ -630,6 +688,7 @@ void ReplayServer::publish_stats(Clock::time_point now) {
       .queued_requests = requests_.size(),
       .snapshots = snapshots_,
       .failed_snapshots = failed_snapshots_,
+      .journal_failures = journal_failures_,
       .last_snapshot_s = last_snapshot_s_,
       .snapshot_running = background_.running(),
       .run_finished = run_finished_,

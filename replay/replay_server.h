@@ -6,6 +6,8 @@
 // calls run(); only stats() may be called from other threads. Every queue is bounded, and malformed input is
 // refused, counted and answered where the peer is known, never fatal.
 
+#include <spdlog/logger.h>
+
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -15,12 +17,11 @@
 #include <mutex>
 #include <optional>
 #include <string>
-
-#include <spdlog/logger.h>
 #include <zmq.hpp>
 
 #include "proto/zmq_io.h"
 #include "replay/background_snapshot.h"
+#include "replay/journal.h"
 #include "replay/replay_state.h"
 #include "replay/sampler.h"
 #include "replay/throttled_log.h"
@@ -35,7 +36,10 @@ struct ReplayServerConfig {
   uint64_t seed = 0;           // of the sampler
   std::string snapshot_path;   // empty: no snapshots
   double snapshot_every_s = 300;  // 0: no periodic snapshots; periodic ones are written in the background
-  bool restore = false;        // start from the snapshot at snapshot_path (which must exist)
+  bool restore = false;  // start from the snapshot at snapshot_path and the journal after it (either must exist)
+  // With a snapshot path: every stored batch is appended to the journal, <snapshot_path>.journal.<n>, before its
+  // ack, so that a replay that dies loses nothing it acknowledged (replay/journal.h).
+  bool journal = true;
   bool accept_env_change = false;  // restore a snapshot whose env digest differs from shape.env_digest (warning)
   int max_unacked = 64;        // held batches per actor; a larger actor window is refused (window_full)
   int max_queued = 64;         // queued SampleRequests per learner (queue_full beyond)
@@ -58,6 +62,7 @@ struct ReplayServerStats {
   size_t queued_requests = 0;
   uint64_t snapshots = 0;         // written by this process
   uint64_t failed_snapshots = 0;  // periodic ones that failed (logged; the previous file stays whole)
+  uint64_t journal_failures = 0;  // failed journal writes (logged; the journal then waits for the next snapshot)
   double last_snapshot_s = 0;     // how long the last one took
   bool snapshot_running = false;  // a periodic one is being written in the background
   bool run_finished = false;      // a learner said RunFinished, and no learner of another incarnation said Hello since
@@ -141,7 +146,11 @@ class ReplayServer {
   void periodic(std::chrono::steady_clock::time_point now);
   void start_periodic_snapshot();
   SnapshotOutcome write_snapshot_here();  // on this thread; the error, if any, in the outcome
-  void record_snapshot(const SnapshotOutcome& outcome);
+  // Counts and logs a snapshot's outcome; once one is written, the journal segments up to `covered` go.
+  void record_snapshot(const SnapshotOutcome& outcome, uint64_t covered);
+  // Starts the journal's next segment where a snapshot is taken; returns the last one the snapshot holds.
+  uint64_t rotate_journal();
+  void journal_failed(const std::string& error);
   void publish_stats(std::chrono::steady_clock::time_point now);
 
   // Counts and logs (throttled) a refusal; the caller answers it where the peer is known.
@@ -174,7 +183,9 @@ class ReplayServer {
 
   std::chrono::steady_clock::time_point next_snapshot_, next_tick_, next_status_;
   BackgroundSnapshot background_;
-  uint64_t snapshots_ = 0, failed_snapshots_ = 0;
+  uint64_t background_covers_ = 0;  // the last journal segment the background snapshot holds
+  std::unique_ptr<JournalWriter> journal_;
+  uint64_t snapshots_ = 0, failed_snapshots_ = 0, journal_failures_ = 0;
   double last_snapshot_s_ = 0;
 
   mutable std::mutex stats_mutex_;

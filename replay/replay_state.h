@@ -41,4 +41,13 @@ struct ReplayState {
   double sample_wait_s = 0;    // wall-clock seconds during which at least one sample request was held
 };
 
+// Books a batch as stored: into the buffer, the limiter's count and the actor's record (whether it arrives now or
+// is read back from the journal).
+inline void store_batch(ReplayState& state, ActorRecord& actor, const wire::Transitions& meta,
+                        const TransitionBatch& batch) {
+  state.buffer.add(batch);
+  state.limiter.inserted(batch.size());
+  ActorTable::stored(actor, meta);
+}
+
 }  // namespace es

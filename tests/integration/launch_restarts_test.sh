@@ -1,15 +1,15 @@
 #!/usr/bin/env bash
 # (k) An actor of an es-launch run dies (kill -9) after running a while: es-launch starts it again under its id,
 # and it rejoins; one that dies within 10 s of its start is left down (a startup error would only fail again).
-# Then es-replay dies (kill -9): es-launch starts it again from its last snapshot, and the learner and the actor
-# left reconnect and train on. Then es-learner dies (kill -9) well past its last checkpoint: es-launch starts it
+# Then es-replay dies (kill -9) before its first snapshot: es-launch starts it again from its journal, which holds
+# every transition it stored, and the learner and the actor left reconnect and train on. Then es-learner dies (kill -9) well past its last checkpoint: es-launch starts it
 # again from that checkpoint, and the actor acts with its weights, though their versions start below its own.
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 run=$tmp/run
 base=$(free_base_port 3) || fail "no free ports for this scenario"
 spawn launch bash "$src/deploy/es-launch" --actors 2 --restarts 1 --bin "$build" --run-dir "$run" \
-  --base-port "$base" --actor-args "--status-every 1" --replay-args "--snapshot-every-s 1" \
+  --base-port "$base" --actor-args "--status-every 1" --replay-args "--snapshot-every-s 1000" \
   -- "${flags[@]}" --steps 100000000 --checkpoint-every 4000
 log=$run/logs/actor-1.log
 kill_actor_1() { kill -KILL "$(pgrep -f -- "es-actor .*--actor-id 1 .*--replay tcp://127.0.0.1:$base ")"; }
@@ -42,12 +42,25 @@ ok "killed again within 10 s of its start, actor-1 was left down: $(grep -o 'act
 
 updates() { csv_last "$run/train.csv" updates; }
 before=$(updates)
+# Transitions acknowledged to the actors, as the last status line of each actor process says (each start of one
+# begins with its random stream line): the replay had stored at least these when it was killed.
+acked() {
+  awk '/random stream/ { total += last; last = 0 } match($0, /\([0-9]+ transitions\)/) { last = substr($0, RSTART + 1) + 0 }
+       END { print total + last }' "$1"
+}
+kill -STOP "$(pgrep -f -- "es-replay .*--actor-bind tcp://127.0.0.1:$base ")"
+sleep 1.5  # a status line of each actor after the replay's last ack
+counted=$(($(acked "$run/logs/actor-0.log") + $(acked "$run/logs/actor-1.log")))
 kill -KILL "$(pgrep -f -- "es-replay .*--actor-bind tcp://127.0.0.1:$base ")"
+[ ! -e "$run/replay.snap" ] || fail "es-replay wrote a snapshot before it was killed"
 wait_until 20 "es-launch starts es-replay again" said "starting es-replay again (restart 1 of at most 1)"
-wait_until 20 "the new es-replay restores the snapshot" grep -q "restored [0-9]* transitions" "$run/logs/replay.log"
+wait_until 20 "the new es-replay restores its journal" grep -q "from the journal" "$run/logs/replay.log"
+restored=$(grep -o '[0-9]* transitions ([0-9]* inserted) in all' "$run/logs/replay.log" | head -n 1 | cut -d' ' -f1)
+[ "${restored:-0}" -ge "$counted" ] ||
+  fail "es-replay restored ${restored:-no} transitions, fewer than the $counted it had acknowledged"
 wait_until 60 "the learner trains on (500 updates past $before)" updates_reach "$run/train.csv" $((before + 500))
-ok "es-replay, killed, was started again from $(grep -o 'restored [0-9]* transitions' "$run/logs/replay.log"), and" \
-  "the learner trained on: $before -> $(updates) updates"
+ok "es-replay, killed, was started again from its journal: $restored transitions (it had acknowledged" \
+  "$counted), and the learner trained on: $before -> $(updates) updates"
 
 # The newest checkpoint's fleet env step (empty before any).
 checkpoint_step() { grep -o 'checkpoint written at [0-9]*' "$run/log.txt" | tail -n 1 | grep -o '[0-9]*$'; }

@@ -987,7 +987,106 @@ TEST(ReplayServer, APeriodicSnapshotHoldsTheStoredTransitionsAndAFailedOneIsLogg
       << log_text.str();
 }
 
-TEST(ReplayServer, RefusesARestoreWithoutASnapshot) {
+// A replay that dies (here: stopped with no final snapshot, which leaves its files as a kill -9 would) loses none
+// of the batches it acknowledged: the journal holds them, with the actors' sequences.
+TEST(ReplayServer, ARestoreAfterADeathWithoutASnapshotHasEveryAcknowledgedBatchFromTheJournal) {
+  const auto dir = std::filesystem::temp_directory_path() / ("es_replay_journal_" + std::to_string(::getpid()));
+  ReplayServerConfig c = snapshotting_config(dir, 0);
+  {
+    Connected first(c);
+    for (int q = 1; q <= 3; ++q) first.actor.send(transitions(q, numbered(10 * q, 10)));
+    for (int q = 1; q <= 3; ++q) ASSERT_TRUE(first.actor.ack().accepted());
+  }  // dies: no snapshot
+  ASSERT_FALSE(std::filesystem::exists(c.snapshot_path));
+  c.restore = true;
+  {
+    zmq::context_t context(1);
+    RunningServer second(c);
+    EXPECT_EQ(second->stats().size, 30);
+    EXPECT_EQ(second->stats().inserted, 30);
+    Peer actor(context, second->actor_endpoint(), "actor-0");
+    actor.send(hello(wire::ROLE_ACTOR, "actor-0", 1));
+    ASSERT_TRUE(actor.hello_reply().accepted());
+    actor.send(transitions(5, numbered(50, 10)));  // 4 was lost on its way
+    EXPECT_TRUE(actor.ack().accepted());
+    EXPECT_TRUE(eventually(*second, [](const ReplayServerStats& st) { return st.size == 40 && st.lost_batches == 1; }))
+        << "the journal kept the actor's sequence";
+    second.stop();
+    second->snapshot();  // the final one holds it all; the journal before it goes
+  }
+  EXPECT_EQ(read_snapshot(c.snapshot_path, c.shape).buffer.size(), 40);
+  RunningServer third(c);
+  EXPECT_EQ(third->stats().size, 40) << "the snapshot, and nothing twice from the journal";
+  third.stop();
+  std::filesystem::remove_all(dir);
+}
+
+// Samples are not journaled: a restore books the journal's inserts as sampled at the ratio, within the limiter's
+// tolerance, instead of owing the learner every sample since the last snapshot again (a burst of extra updates).
+TEST(ReplayServer, ARestoreFromTheJournalLeavesTheLimiterWithinItsTolerance) {
+  const auto dir = std::filesystem::temp_directory_path() / ("es_replay_journal3_" + std::to_string(::getpid()));
+  ReplayServerConfig c = snapshotting_config(dir, 0);
+  {
+    Connected first(c);  // a tolerance of 1e6: nothing is held
+    for (int q = 1; q <= 3; ++q) first.actor.send(transitions(q, numbered(10 * q, 10)));
+    for (int q = 1; q <= 3; ++q) ASSERT_TRUE(first.actor.ack().accepted());
+  }  // dies, its 30 inserts unsampled
+  c.restore = true;
+  c.shape.limiter.error_buffer = 5;  // sampling may lead inserts by 4 at most (min size 1, 1 sample per insert)
+  zmq::context_t context(1);
+  RunningServer second(c);
+  ASSERT_EQ(second->stats().size, 30);
+  Peer learner(context, second->learner_endpoint(), "learner/1");
+  learner.send(hello(wire::ROLE_LEARNER, "learner", 1));
+  ASSERT_TRUE(learner.hello_reply().accepted());
+  for (uint64_t id = 1; id <= 4; ++id) learner.send(sample_request(id, 8));
+  EXPECT_EQ(learner.sample_reply().request_id(), 1u);
+  EXPECT_FALSE(learner.receive(200ms)) << "the learner was owed the journal's 30 samples";
+  std::filesystem::remove_all(dir);
+}
+
+// The batches stored after a periodic snapshot are in the journal's later segments: the snapshot and the journal
+// after it give every acknowledged batch, each once. Here the snapshots after the first ones never finish (their
+// .tmp is a FIFO nobody reads), so the snapshot file holds 30 and the journal the 20 after.
+TEST(ReplayServer, ARestoreGetsThePeriodicSnapshotAndTheBatchesJournaledAfterIt) {
+  const auto dir = std::filesystem::temp_directory_path() / ("es_replay_journal2_" + std::to_string(::getpid()));
+  ReplayServerConfig c = snapshotting_config(dir, 0.05);
+  {
+    Connected first(c);
+    for (int q = 1; q <= 3; ++q) first.actor.send(transitions(q, numbered(10 * q, 10)));
+    for (int q = 1; q <= 3; ++q) ASSERT_TRUE(first.actor.ack().accepted());
+    const uint64_t before = first.server->stats().snapshots;
+    ASSERT_TRUE(eventually(*first.server, [&](const ReplayServerStats& st) { return st.snapshots >= before + 2; }));
+    // A child may be writing its .tmp now: the FIFO takes its place once it is renamed.
+    bool held = false;
+    for (int i = 0; i < 1000 && !held; ++i) held = ::mkfifo((c.snapshot_path + ".tmp").c_str(), 0600) == 0;
+    ASSERT_TRUE(held);
+    const uint64_t written = first.server->stats().snapshots;
+    for (int q = 4; q <= 5; ++q) first.actor.send(transitions(q, numbered(10 * q, 10)));
+    for (int q = 4; q <= 5; ++q) ASSERT_TRUE(first.actor.ack().accepted());
+    ASSERT_TRUE(eventually(*first.server, [](const ReplayServerStats& st) { return st.size == 50; }));
+    EXPECT_LE(first.server->stats().snapshots, written + 1) << "the FIFO holds every later snapshot";
+    EXPECT_EQ(first.server->stats().journal_failures, 0u);
+  }  // dies
+  std::filesystem::remove(c.snapshot_path + ".tmp");
+  ASSERT_EQ(read_snapshot(c.snapshot_path, c.shape).buffer.size(), 30);
+  EXPECT_LE(journal_segments(c.snapshot_path + ".journal").size(), 4u) << "segments a snapshot holds are deleted";
+  c.restore = true;
+  c.snapshot_every_s = 0;
+  std::ostringstream log_text;
+  auto log =
+      std::make_shared<spdlog::logger>("replay-test", std::make_shared<spdlog::sinks::ostream_sink_mt>(log_text));
+  RunningServer second(c, log);
+  EXPECT_EQ(second->stats().size, 50);
+  EXPECT_EQ(second->stats().inserted, 50);
+  EXPECT_NE(log_text.str().find("read 20 transitions in 2 batches stored after the snapshot from the journal"),
+            std::string::npos)
+      << log_text.str();
+  second.stop();
+  std::filesystem::remove_all(dir);
+}
+
+TEST(ReplayServer, RefusesARestoreWithoutASnapshotOrAJournal) {
   ReplayServerConfig c = config();
   c.snapshot_path = "/nonexistent/replay.snap";
   c.restore = true;
