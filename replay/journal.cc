@@ -144,6 +144,15 @@ std::vector<uint64_t> journal_segments(const std::string& prefix) {
   return numbers;
 }
 
+size_t remove_journal(const std::string& prefix) {
+  const std::vector<uint64_t> segments = journal_segments(prefix);
+  for (const uint64_t n : segments) {
+    std::error_code ec;
+    std::filesystem::remove(segment_path(prefix, n), ec);
+  }
+  return segments.size();
+}
+
 JournalWriter::JournalWriter(std::string prefix, JournalHeader header)
     : prefix_(std::move(prefix)), header_(std::move(header)) {
   const std::vector<uint64_t> existing = journal_segments(prefix_);

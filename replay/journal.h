@@ -81,6 +81,8 @@ struct JournalSummary {
 
 // The segment files at prefix, oldest first: their numbers.
 std::vector<uint64_t> journal_segments(const std::string& prefix);
+// Deletes every segment at prefix; returns how many there were.
+size_t remove_journal(const std::string& prefix);
 // Hands apply() every whole record after `from` transitions inserted (those before are in the snapshot), in
 // order. Reading stops at a torn or corrupt record, or at a gap in the inserted counts (a segment missing, or a
 // failed append), saying so in the summary. Throws std::runtime_error naming the file when a segment is of

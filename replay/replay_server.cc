@@ -36,6 +36,19 @@ std::vector<std::string> warning_kinds() {
 
 std::string journal_prefix(const ReplayServerConfig& c) { return c.snapshot_path + ".journal"; }
 
+// A replay started afresh on a path holding an earlier one's snapshot and journal: the snapshot is kept beside as
+// <path>.before (until the next fresh start), the journal removed.
+void set_aside_earlier(const ReplayServerConfig& c, spdlog::logger& log) {
+  if (std::filesystem::exists(c.snapshot_path)) {
+    std::error_code ec;
+    std::filesystem::rename(c.snapshot_path, c.snapshot_path + ".before", ec);
+    if (ec) throw std::runtime_error(c.snapshot_path + ": cannot set the earlier snapshot aside: " + ec.message());
+    log.warn("{} was not restored (no --restore): kept as {}.before", c.snapshot_path, c.snapshot_path);
+  }
+  if (const size_t n = remove_journal(journal_prefix(c)))
+    log.info("removed the {} journal segments of an earlier replay at {}.* (not restored)", n, journal_prefix(c));
+}
+
 ReplayState initial_state(const ReplayServerConfig& c, spdlog::logger& log) {
   if (c.max_unacked < 1) throw std::invalid_argument("max unacked batches per actor must be at least 1");
   if (c.max_queued < 1) throw std::invalid_argument("max queued sample requests per learner must be at least 1");
@@ -173,6 +186,8 @@ ReplayServer::ReplayServer(ReplayServerConfig config, std::shared_ptr<spdlog::lo
   actor_endpoint_ = actor_side_.socket.get(zmq::sockopt::last_endpoint);
   learner_endpoint_ = learner_side_.socket.get(zmq::sockopt::last_endpoint);
   // Once the sockets are bound (a replay refused its port leaves no segment behind), past the segments restored.
+  // An earlier replay's snapshot and journal, not restored, would be taken for this one's by a later restore.
+  if (!config_.restore && !config_.snapshot_path.empty()) set_aside_earlier(config_, *log_);
   if (config_.journal && !config_.snapshot_path.empty())
     journal_ =
         std::make_unique<JournalWriter>(journal_prefix(config_), JournalHeader{.env_id = config_.shape.env_id,

@@ -1015,9 +1015,25 @@ TEST(ReplayServer, ARestoreAfterADeathWithoutASnapshotHasEveryAcknowledgedBatchF
     second->snapshot();  // the final one holds it all; the journal before it goes
   }
   EXPECT_EQ(read_snapshot(c.snapshot_path, c.shape).buffer.size(), 40);
-  RunningServer third(c);
-  EXPECT_EQ(third->stats().size, 40) << "the snapshot, and nothing twice from the journal";
-  third.stop();
+  {
+    RunningServer third(c);
+    EXPECT_EQ(third->stats().size, 40) << "the snapshot, and nothing twice from the journal";
+  }
+  // A replay started afresh on the path sets aside the snapshot and journal it does not restore: a later restore
+  // would take them for its own.
+  c.restore = false;
+  {
+    Connected fresh(c);
+    EXPECT_EQ(journal_segments(c.snapshot_path + ".journal").size(), 1u);
+    EXPECT_FALSE(std::filesystem::exists(c.snapshot_path));
+    EXPECT_EQ(read_snapshot(c.snapshot_path + ".before", c.shape).buffer.size(), 40);
+    fresh.actor.send(transitions(1, numbered(0, 10)));
+    ASSERT_TRUE(fresh.actor.ack().accepted());
+  }  // dies
+  c.restore = true;
+  RunningServer fourth(c);
+  EXPECT_EQ(fourth->stats().size, 10) << "the fresh replay's journal, not the earlier replay's snapshot";
+  fourth.stop();
   std::filesystem::remove_all(dir);
 }
 
