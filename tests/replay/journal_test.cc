@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include "tests/replay/test_util.h"
+
 namespace es {
 namespace {
 
@@ -32,20 +34,6 @@ class JournalTest : public ::testing::Test {
   std::filesystem::path dir_;
 };
 
-// n transitions whose values count up from first (every field distinct).
-TransitionBatch numbered(int first, int n) {
-  TransitionBatch b;
-  b.resize(kObs, kAct, n);
-  float v = static_cast<float>(first) * 100;
-  for (Matrix* m : {&b.obs, &b.action, &b.reward, &b.next_obs})
-    for (Eigen::Index i = 0; i < m->size(); ++i) m->data()[i] = v++;
-  for (Eigen::Index i = 0; i < n; ++i) {
-    b.terminated(0, i) = static_cast<float>((first + i) % 2);
-    b.truncated(0, i) = static_cast<float>((first + i) % 3 == 0);
-  }
-  return b;
-}
-
 wire::Transitions meta(uint64_t sequence, int count, int episodes = 0) {
   wire::Transitions m;
   m.set_sequence(sequence);
@@ -69,21 +57,12 @@ std::vector<JournalRecord> read_all(const std::string& prefix, int64_t from, Jou
   return records;
 }
 
-void expect_same(const TransitionBatch& a, const TransitionBatch& b) {
-  EXPECT_EQ(a.obs, b.obs);
-  EXPECT_EQ(a.action, b.action);
-  EXPECT_EQ(a.reward, b.reward);
-  EXPECT_EQ(a.next_obs, b.next_obs);
-  EXPECT_EQ(a.terminated, b.terminated);
-  EXPECT_EQ(a.truncated, b.truncated);
-}
-
 TEST_F(JournalTest, ReadsBackEveryBatchAsAppendedWithWhoseItWasAndWhatItCarried) {
   {
     JournalWriter w(prefix(), kHeader);
-    EXPECT_EQ(w.append("actor-0/a1", "actor-0", 0xa1, 0, meta(1, 4, 2), numbered(0, 4)), "");
-    EXPECT_EQ(w.append("actor-1/b2", "actor-1", 0xb2, 4, meta(1, 2), numbered(4, 2)), "");
-    EXPECT_EQ(w.append("actor-0/a1", "actor-0", 0xa1, 6, meta(2, 3), numbered(6, 3)), "");
+    EXPECT_EQ(w.append("actor-0/a1", "actor-0", 0xa1, 0, meta(1, 4, 2), test::numbered(0, 4)), "");
+    EXPECT_EQ(w.append("actor-1/b2", "actor-1", 0xb2, 4, meta(1, 2), test::numbered(4, 2)), "");
+    EXPECT_EQ(w.append("actor-0/a1", "actor-0", 0xa1, 6, meta(2, 3), test::numbered(6, 3)), "");
   }
   JournalSummary summary;
   const std::vector<JournalRecord> r = read_all(prefix(), 0, &summary);
@@ -96,19 +75,19 @@ TEST_F(JournalTest, ReadsBackEveryBatchAsAppendedWithWhoseItWasAndWhatItCarried)
   EXPECT_EQ(r[1].peer_id, "actor-1");
   EXPECT_EQ(r[1].incarnation, 0xb2u);
   EXPECT_EQ(r[2].inserted_before, 6);
-  expect_same(r[0].batch, numbered(0, 4));
-  expect_same(r[2].batch, numbered(6, 3));
+  test::expect_same_transitions(r[0].batch, test::numbered(0, 4));
+  test::expect_same_transitions(r[2].batch, test::numbered(6, 3));
   EXPECT_EQ(r[0].meta.SerializeAsString(), meta(1, 4, 2).SerializeAsString()) << "sequence, counts and episodes";
 }
 
 TEST_F(JournalTest, SkipsWhatTheSnapshotHoldsAndFollowsSegmentsInOrder) {
   JournalWriter w(prefix(), kHeader);
-  w.append("a/1", "a", 1, 0, meta(1, 5), numbered(0, 5));
+  w.append("a/1", "a", 1, 0, meta(1, 5), test::numbered(0, 5));
   std::string error;
   EXPECT_EQ(w.rotate(&error), 1u);  // a snapshot of the first 5
   EXPECT_EQ(error, "");
-  w.append("a/1", "a", 1, 5, meta(2, 5), numbered(5, 5));
-  w.append("a/1", "a", 1, 10, meta(3, 5), numbered(10, 5));
+  w.append("a/1", "a", 1, 5, meta(2, 5), test::numbered(5, 5));
+  w.append("a/1", "a", 1, 10, meta(3, 5), test::numbered(10, 5));
   const std::vector<JournalRecord> after = read_all(prefix(), 5);
   ASSERT_EQ(after.size(), 2u);
   EXPECT_EQ(after[0].meta.sequence(), 2u);
@@ -119,10 +98,10 @@ TEST_F(JournalTest, SkipsWhatTheSnapshotHoldsAndFollowsSegmentsInOrder) {
 }
 
 TEST_F(JournalTest, ANewWriterStartsASegmentPastTheOnesThere) {
-  { JournalWriter(prefix(), kHeader).append("a/1", "a", 1, 0, meta(1, 2), numbered(0, 2)); }
+  { JournalWriter(prefix(), kHeader).append("a/1", "a", 1, 0, meta(1, 2), test::numbered(0, 2)); }
   JournalWriter again(prefix(), kHeader);  // the restored replay
   EXPECT_EQ(again.segment(), 2u);
-  again.append("a/1", "a", 1, 2, meta(2, 2), numbered(2, 2));
+  again.append("a/1", "a", 1, 2, meta(2, 2), test::numbered(2, 2));
   EXPECT_EQ(read_all(prefix(), 0).size(), 2u);
 }
 
@@ -130,8 +109,8 @@ TEST_F(JournalTest, ANewWriterStartsASegmentPastTheOnesThere) {
 TEST_F(JournalTest, ATornLastRecordEndsTheReadingAndSaysWhere) {
   {
     JournalWriter w(prefix(), kHeader);
-    w.append("a/1", "a", 1, 0, meta(1, 4), numbered(0, 4));
-    w.append("a/1", "a", 1, 4, meta(2, 4), numbered(4, 4));
+    w.append("a/1", "a", 1, 0, meta(1, 4), test::numbered(0, 4));
+    w.append("a/1", "a", 1, 4, meta(2, 4), test::numbered(4, 4));
   }
   const auto size = std::filesystem::file_size(segment(1));
   for (const uintmax_t cut : {size - 1, size - 60, size - 100}) {
@@ -144,7 +123,7 @@ TEST_F(JournalTest, ATornLastRecordEndsTheReadingAndSaysWhere) {
   }
   // The restored replay's new segment goes on where the torn record would have: nothing is missing.
   JournalWriter after(prefix(), kHeader);
-  after.append("a/2", "a", 2, 4, meta(1, 4), numbered(4, 4));
+  after.append("a/2", "a", 2, 4, meta(1, 4), test::numbered(4, 4));
   JournalSummary summary;
   EXPECT_EQ(read_all(prefix(), 0, &summary).size(), 2u);
   EXPECT_EQ(summary.stopped, "");
@@ -153,9 +132,9 @@ TEST_F(JournalTest, ATornLastRecordEndsTheReadingAndSaysWhere) {
 TEST_F(JournalTest, ACorruptRecordOrAGapStopsTheReadingThere) {
   {
     JournalWriter w(prefix(), kHeader);
-    w.append("a/1", "a", 1, 0, meta(1, 4), numbered(0, 4));
-    w.append("a/1", "a", 1, 4, meta(2, 4), numbered(4, 4));
-    w.append("a/1", "a", 1, 8, meta(3, 4), numbered(8, 4));
+    w.append("a/1", "a", 1, 0, meta(1, 4), test::numbered(0, 4));
+    w.append("a/1", "a", 1, 4, meta(2, 4), test::numbered(4, 4));
+    w.append("a/1", "a", 1, 8, meta(3, 4), test::numbered(8, 4));
   }
   const auto size = std::filesystem::file_size(segment(1));
   {
@@ -169,7 +148,7 @@ TEST_F(JournalTest, ACorruptRecordOrAGapStopsTheReadingThere) {
 
   // A later segment that does not go on from where the journal stopped is not applied.
   JournalWriter later(prefix(), kHeader);
-  later.append("a/1", "a", 1, 12, meta(4, 4), numbered(12, 4));
+  later.append("a/1", "a", 1, 12, meta(4, 4), test::numbered(12, 4));
   const size_t applied = read_all(prefix(), 0, &summary).size();
   EXPECT_LT(applied, 3u);
   EXPECT_NE(summary.stopped.find("the journal goes on at 12 transitions inserted, after"), std::string::npos)
@@ -196,16 +175,16 @@ TEST_F(JournalTest, RefusesAJournalOfAnotherEnvOrShape) {
 // more until its next segment, so that it never holds a hole.
 TEST_F(JournalTest, AFailedAppendStopsTheJournalUntilTheNextSegment) {
   JournalWriter w(prefix(), kHeader);
-  EXPECT_EQ(w.append("a/1", "a", 1, 0, meta(1, 2), numbered(0, 2)), "");
+  EXPECT_EQ(w.append("a/1", "a", 1, 0, meta(1, 2), test::numbered(0, 2)), "");
   rlimit before{};
   ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &before), 0);
   const auto old_handler = std::signal(SIGXFSZ, SIG_IGN);  // EFBIG instead of the signal
   rlimit small = before;
   small.rlim_cur = std::filesystem::file_size(segment(1)) + 100;
   ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
-  const std::string error = w.append("a/1", "a", 1, 2, meta(2, 50), numbered(2, 50));
+  const std::string error = w.append("a/1", "a", 1, 2, meta(2, 50), test::numbered(2, 50));
   const bool healthy = w.healthy();
-  const std::string silent = w.append("a/1", "a", 1, 52, meta(3, 2), numbered(52, 2));
+  const std::string silent = w.append("a/1", "a", 1, 52, meta(3, 2), test::numbered(52, 2));
   ::setrlimit(RLIMIT_FSIZE, &before);
   std::signal(SIGXFSZ, old_handler);
   EXPECT_NE(error.find("replay.snap.journal.000001: File too large"), std::string::npos) << error;
@@ -215,7 +194,7 @@ TEST_F(JournalTest, AFailedAppendStopsTheJournalUntilTheNextSegment) {
   EXPECT_EQ(w.rotate(&rotated), 1u);
   EXPECT_EQ(rotated, "");
   EXPECT_TRUE(w.healthy());
-  EXPECT_EQ(w.append("a/1", "a", 1, 54, meta(4, 2), numbered(54, 2)), "");
+  EXPECT_EQ(w.append("a/1", "a", 1, 54, meta(4, 2), test::numbered(54, 2)), "");
   JournalSummary summary;
   EXPECT_EQ(read_all(prefix(), 0, &summary).size(), 1u) << "the batch before the failure, and no further";
   EXPECT_NE(summary.stopped.find("the journal goes on at 54 transitions inserted, after 2 ("), std::string::npos)
