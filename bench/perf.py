@@ -543,7 +543,7 @@ def report(info, profile, res):
                                i["transitions_per_s"] >= REPLAY_MIN_RATE))
         plain = {(i["actors"], i["transitions_per_message"]): i["transitions_per_s"] for i in R["ingest"]}
         for i in R.get("ingest_journaled", []):
-            name = f"ingest, 1 connection(s) x {i['transitions_per_message']}/msg, journaled"
+            name = f"ingest journaled, 1 conn. x {i['transitions_per_message']}/msg"
             ratio = i["transitions_per_s"] / plain[(1, i["transitions_per_message"])]
             lines.append(f"  {name:<40}{i['transitions_per_s'] / 1e6:>8.2f} M/s  " +
                          check(f"replay {name}", f"{i['transitions_per_s'] / 1e6:.2f} M/s", ">=1 M/s",
