@@ -29,10 +29,6 @@ std::string segment_path(const std::string& prefix, uint64_t n) {
   return prefix + suffix;
 }
 
-std::array<const Matrix*, 6> fields(const TransitionBatch& b) {
-  return {&b.obs, &b.action, &b.reward, &b.next_obs, &b.terminated, &b.truncated};
-}
-
 template <typename T>
 void put(std::string& out, const T& value) {
   out.append(reinterpret_cast<const char*>(&value), sizeof(T));
@@ -91,8 +87,7 @@ void decode_record(const std::string& payload, const JournalHeader& h, JournalRe
   for (uint32_t i = 0; i < episodes; ++i)
     if (!r->meta.add_episodes()->ParseFromString(c.string())) throw std::runtime_error("an unreadable episode");
   r->batch.resize(h.obs_dim, h.act_dim, count);
-  for (const Matrix* m : fields(r->batch))
-    c.take(const_cast<float*>(m->data()), sizeof(float) * static_cast<size_t>(m->size()));
+  for (Matrix* m : fields(r->batch)) c.take(m->data(), sizeof(float) * static_cast<size_t>(m->size()));
   if (!c.done()) throw std::runtime_error("bytes left over after a record's fields");
 }
 

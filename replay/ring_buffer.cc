@@ -25,14 +25,6 @@ void advise_huge_pages(Matrix& m) {
 #endif
 }
 
-// The six fields, in the order of the snapshot format.
-std::array<const Matrix*, 6> fields(const TransitionBatch& b) {
-  return {&b.obs, &b.action, &b.reward, &b.next_obs, &b.terminated, &b.truncated};
-}
-std::array<Matrix*, 6> fields(TransitionBatch& b) {
-  return {&b.obs, &b.action, &b.reward, &b.next_obs, &b.terminated, &b.truncated};
-}
-
 // Copies column `from` of src to column `to` of dst.
 void copy_column(const Matrix& src, Eigen::Index from, Matrix& dst, Eigen::Index to) {
   std::copy_n(src.data() + from * src.rows(), src.rows(), dst.data() + to * dst.rows());

@@ -32,10 +32,17 @@ trap cleanup EXIT
 # spawn NAME COMMAND...: starts COMMAND in a process group of its own (so whatever it starts dies with it),
 # output in $tmp/NAME.log.
 spawn() {
-  local name=$1
+  local name=$1 i mine
   shift
   setsid "$@" >"$tmp/$name.log" 2>&1 &
   pid_of[$name]=$!
+  # Until the child has exec'd it is a copy of this shell, EXIT trap included (bash handles SIGTERM to run it): a
+  # signal sent to it then would run cleanup, which removes $tmp. Its command line changes at the exec.
+  mine=$(tr '\0' ' ' </proc/$$/cmdline)
+  for ((i = 0; i < 5000; i++)); do
+    [ "$(tr '\0' ' ' 2>/dev/null </proc/$!/cmdline)" != "$mine" ] && break
+    sleep 0.001
+  done
 }
 
 # The fields of /proc/PID/stat after the command name: state, ppid, pgid, ... (empty when there is no PID).
