@@ -120,6 +120,18 @@ void read_header(std::istream& in, const std::string& path, const JournalHeader&
            std::to_string(h.act_dim) + ")");
 }
 
+// Deletes the segments at prefix numbered up to `through`; returns how many.
+size_t remove_segments(const std::string& prefix, uint64_t through) {
+  size_t removed = 0;
+  for (const uint64_t n : journal_segments(prefix)) {
+    if (n > through) break;
+    std::error_code ec;
+    std::filesystem::remove(segment_path(prefix, n), ec);
+    ++removed;
+  }
+  return removed;
+}
+
 }  // namespace
 
 std::vector<uint64_t> journal_segments(const std::string& prefix) {
@@ -139,14 +151,7 @@ std::vector<uint64_t> journal_segments(const std::string& prefix) {
   return numbers;
 }
 
-size_t remove_journal(const std::string& prefix) {
-  const std::vector<uint64_t> segments = journal_segments(prefix);
-  for (const uint64_t n : segments) {
-    std::error_code ec;
-    std::filesystem::remove(segment_path(prefix, n), ec);
-  }
-  return segments.size();
-}
+size_t remove_journal(const std::string& prefix) { return remove_segments(prefix, UINT64_MAX); }
 
 JournalWriter::JournalWriter(std::string prefix, JournalHeader header)
     : prefix_(std::move(prefix)), header_(std::move(header)) {
@@ -229,13 +234,7 @@ uint64_t JournalWriter::rotate(std::string* error) {
   return closed;
 }
 
-void JournalWriter::drop_through(uint64_t n) {
-  for (const uint64_t s : journal_segments(prefix_)) {
-    if (s > n) break;
-    std::error_code ec;
-    std::filesystem::remove(segment_path(prefix_, s), ec);
-  }
-}
+void JournalWriter::drop_through(uint64_t n) { remove_segments(prefix_, n); }
 
 JournalSummary read_journal(const std::string& prefix, const JournalHeader& header, int64_t from,
                             const std::function<void(JournalRecord&)>& apply) {
