@@ -4,7 +4,14 @@
 #include <unistd.h>
 #include <zlib.h>
 
+#if defined(__x86_64__)
+#include <nmmintrin.h>
+#elif defined(__ARM_FEATURE_CRC32)
+#include <arm_acle.h>
+#endif
+
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
@@ -100,6 +107,63 @@ uint32_t crc32(const void* data, size_t size, uint32_t seed) {
   // zlib's, for its speed (2.1 GB/s here, a byte-wise table 0.44): a snapshot of a full Humanoid replay is 3 GB.
   if (size == 0) return seed;  // zlib answers a null pointer (an empty vector's) with its initial value, 0
   return static_cast<uint32_t>(::crc32_z(seed, static_cast<const Bytef*>(data), size));
+}
+
+namespace {
+
+constexpr uint32_t kCastagnoliReflected = 0x82F63B78u;
+
+constexpr std::array<uint32_t, 256> kCrc32cTable = [] {
+  std::array<uint32_t, 256> table{};
+  for (uint32_t i = 0; i < 256; ++i) {
+    uint32_t c = i;
+    for (int bit = 0; bit < 8; ++bit) c = (c >> 1) ^ (kCastagnoliReflected & (0u - (c & 1u)));
+    table[i] = c;
+  }
+  return table;
+}();
+
+#if defined(__x86_64__)
+// 8 bytes per instruction, 3 cycles apart: ~2.7 bytes a cycle, 7x the table's rate.
+__attribute__((target("sse4.2"))) uint32_t crc32c_sse42(const unsigned char* p, size_t size, uint32_t seed) {
+  uint64_t c = ~seed;
+  for (; size >= 8; size -= 8, p += 8) {
+    uint64_t word;
+    std::memcpy(&word, p, sizeof word);
+    c = _mm_crc32_u64(c, word);
+  }
+  auto c32 = static_cast<uint32_t>(c);
+  for (; size > 0; --size, ++p) c32 = _mm_crc32_u8(c32, *p);
+  return ~c32;
+}
+const bool kHaveSse42 = __builtin_cpu_supports("sse4.2");
+#endif
+
+}  // namespace
+
+uint32_t crc32c_by_table(const void* data, size_t size, uint32_t seed) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  uint32_t c = ~seed;
+  for (size_t i = 0; i < size; ++i) c = kCrc32cTable[(c ^ p[i]) & 0xFFu] ^ (c >> 8);
+  return ~c;
+}
+
+uint32_t crc32c(const void* data, size_t size, uint32_t seed) {
+  const auto* p = static_cast<const unsigned char*>(data);
+#if defined(__x86_64__)
+  return kHaveSse42 ? crc32c_sse42(p, size, seed) : crc32c_by_table(p, size, seed);
+#elif defined(__ARM_FEATURE_CRC32)
+  uint32_t c = ~seed;
+  for (; size >= 8; size -= 8, p += 8) {
+    uint64_t word;
+    std::memcpy(&word, p, sizeof word);
+    c = __crc32cd(c, word);
+  }
+  for (; size > 0; --size, ++p) c = __crc32cb(c, *p);
+  return ~c;
+#else
+  return crc32c_by_table(p, size, seed);
+#endif
 }
 
 std::string BinaryReader::string(const char* what, size_t max_size) {

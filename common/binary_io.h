@@ -18,6 +18,13 @@ namespace es {
 
 // CRC-32 as zlib computes it (the IEEE polynomial); seed: the CRC of the bytes before these, to continue it.
 uint32_t crc32(const void* data, size_t size, uint32_t seed = 0);
+// CRC-32C (Castagnoli, as iSCSI and ext4 take it), with the CPU's instruction for it where there is one (SSE 4.2,
+// checked at run time; ARMv8's CRC extension): the replay journal's checksum, taken on every stored batch. seed as
+// for crc32.
+uint32_t crc32c(const void* data, size_t size, uint32_t seed = 0);
+// The same by table, as crc32c computes it where the CPU has no such instruction: named so that tests hold the two
+// to the same answers.
+uint32_t crc32c_by_table(const void* data, size_t size, uint32_t seed = 0);
 
 class BinaryWriter {
  public:

@@ -18,6 +18,7 @@ namespace {
 
 // Reports the first non-finite entry of m as "field[row, col] = value".
 bool first_non_finite(const char* field, const Eigen::Ref<const Matrix>& m, std::string* error) {
+  if (m.allFinite()) return false;  // vectorized: every batch a replay stores passes here
   for (Eigen::Index c = 0; c < m.cols(); ++c)
     for (Eigen::Index r = 0; r < m.rows(); ++r)
       if (!std::isfinite(m(r, c))) {
@@ -42,22 +43,17 @@ bool not_a_flag(const char* field, const Matrix& v, std::string* error) {
 
 }  // namespace
 
+// The messages are built only for a batch refused: a stream's construction costs as much as checking a batch.
 std::string validate(const TransitionBatch& b, int obs_dim, int act_dim) {
   const Eigen::Index n = b.size();
-  std::ostringstream os;
-  if (b.obs.rows() != obs_dim || b.next_obs.rows() != obs_dim) {
-    os << "observation dimension " << b.obs.rows() << " (next " << b.next_obs.rows() << "), expected " << obs_dim;
-    return os.str();
-  }
-  if (b.action.rows() != act_dim) {
-    os << "action dimension " << b.action.rows() << ", expected " << act_dim;
-    return os.str();
-  }
+  if (b.obs.rows() != obs_dim || b.next_obs.rows() != obs_dim)
+    return "observation dimension " + std::to_string(b.obs.rows()) + " (next " + std::to_string(b.next_obs.rows()) +
+           "), expected " + std::to_string(obs_dim);
+  if (b.action.rows() != act_dim)
+    return "action dimension " + std::to_string(b.action.rows()) + ", expected " + std::to_string(act_dim);
   if (b.obs.cols() != n || b.action.cols() != n || b.next_obs.cols() != n || b.terminated.cols() != n ||
-      b.truncated.cols() != n) {
-    os << "fields disagree on the transition count (reward has " << n << ")";
-    return os.str();
-  }
+      b.truncated.cols() != n)
+    return "fields disagree on the transition count (reward has " + std::to_string(n) + ")";
   std::string error;
   if (first_non_finite("obs", b.obs, &error) || first_non_finite("action", b.action, &error) ||
       first_non_finite("reward", b.reward, &error) || first_non_finite("next_obs", b.next_obs, &error) ||

@@ -6,8 +6,10 @@
 //
 // The journal is a series of segment files, <prefix>.<n>. Each snapshot starts a new segment at the state it
 // copies, and the segments before are deleted once that snapshot is written, so the journal holds about one
-// snapshot interval of batches. Each record is framed (size, CRC-32): a record torn by a death mid-write is told
+// snapshot interval of batches. Each record is framed (size, CRC-32C): a record torn by a death mid-write is told
 // from a whole one, and reading stops there. docs/protocol.md (section 10) has the layout.
+
+#include <sys/uio.h>
 
 #include <cstdint>
 #include <functional>
@@ -62,7 +64,8 @@ class JournalWriter {
 
  private:
   std::string open_segment(uint64_t n);  // empty on success
-  std::string append_bytes();            // writes record_ whole; empty on success, else closes the segment
+  // Writes the pieces whole (advancing them past a short write); empty on success, else closes the segment.
+  std::string write_whole(iovec* pieces, int count);
 
   std::string prefix_;
   JournalHeader header_;

@@ -1,5 +1,8 @@
 #include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <unistd.h>
 
+#include <array>
 #include <cmath>
 #include <csignal>
 #include <cstring>
@@ -8,9 +11,6 @@
 #include <functional>
 #include <sstream>
 #include <vector>
-
-#include <sys/resource.h>
-#include <unistd.h>
 
 #include "common/binary_io.h"
 #include "common/csv.h"
@@ -84,6 +84,35 @@ TEST(Crc32, SeedChainsAcrossPieces) {
     EXPECT_EQ(crc32(text + split, 43 - split, crc32(text, split)), 0x414FA339u) << "split at " << split;
   }
   EXPECT_EQ(crc32(nullptr, 0, 0x414FA339u), 0x414FA339u) << "an empty piece (an empty vector's data) continues it";
+}
+
+TEST(Crc32c, KnownVectors) {
+  // The check value of CRC-32C, and RFC 3720's (iSCSI) 32-byte test patterns, by both ways of computing it.
+  std::array<unsigned char, 32> zeros{}, ones{}, ascending{};
+  ones.fill(0xFF);
+  for (size_t i = 0; i < ascending.size(); ++i) ascending[i] = static_cast<unsigned char>(i);
+  for (const auto f : {&crc32c, &crc32c_by_table}) {
+    EXPECT_EQ(f("123456789", 9, 0), 0xE3069283u);
+    EXPECT_EQ(f("", 0, 0), 0u);
+    EXPECT_EQ(f(zeros.data(), zeros.size(), 0), 0x8A9136AAu);
+    EXPECT_EQ(f(ones.data(), ones.size(), 0), 0x62A8AB43u);
+    EXPECT_EQ(f(ascending.data(), ascending.size(), 0), 0x46DD794Eu);
+    EXPECT_EQ(f(nullptr, 0, 0x46DD794Eu), 0x46DD794Eu) << "an empty piece continues it";
+  }
+}
+
+TEST(Crc32c, InstructionAgreesWithTableAtEveryLengthAndAlignment) {
+  std::vector<unsigned char> bytes(600);
+  Rng rng(7);
+  for (unsigned char& b : bytes) b = static_cast<unsigned char>(rng.next_u64());
+  for (size_t offset = 0; offset < 8; ++offset)
+    for (size_t size = 0; offset + size <= 300; ++size) {
+      const unsigned char* p = bytes.data() + offset;
+      const uint32_t whole = crc32c_by_table(p, size);
+      ASSERT_EQ(crc32c(p, size), whole) << "offset " << offset << ", size " << size;
+      const size_t split = size / 3;
+      ASSERT_EQ(crc32c(p + split, size - split, crc32c(p, split)), whole) << "chained at " << split;
+    }
 }
 
 // A frame holding one length-prefixed string, and the string read back from one.
