@@ -48,11 +48,12 @@ BUILD = os.environ.get("ES_BUILD_DIR", os.path.join(ROOT, "build"))
 PEER_PYTHON = "/usr/bin/python3"  # Debian's, which has python3-torch (a pyenv python3 on PATH may not)
 
 # Per profile: seconds per timed run and rounds of repeats. quick (≤ 3 min) is for checking the harness; full
-# (≤ 15 min) is the measurement.
+# (≤ 15 min, the issue's bound, checked in the table) is the measurement.
+PROFILE_MAX_S = {"full": 900, "quick": 180}
 PROFILES = {
     "full": {"learner_s": 0.6, "rounds": 5, "peer2_rounds": 3, "es_s": 0.1, "es_pairs": 12, "actor_s": 0.6,
-             "replay_s": 1.0, "e2e_s": 60, "train_steps": 35000, "offline_steps": 30000,
-             "baseline_steps": {"cql": 600, "mcq": 200}},
+             "replay_s": 1.0, "e2e_s": 60, "train_steps": 35000, "offline_steps": 20000,
+             "baseline_steps": {"cql": 300, "mcq": 100}},
     "quick": {"learner_s": 0.25, "rounds": 2, "peer2_rounds": 1, "es_s": 0.1, "es_pairs": 8, "actor_s": 0.3,
               "replay_s": 0.4, "e2e_s": 10, "train_steps": 27000, "offline_steps": 6000,
               "baseline_steps": {"cql": 200, "mcq": 40}},
@@ -162,6 +163,21 @@ def machine_info():
 
 
 # ---------------------------------------------------------------------------------------------------- learner
+
+def cpu_busy_and_steal():
+    """Jiffies the CPUs ran (user, nice, system, irq, softirq) and were stolen, summed over CPUs (/proc/stat)."""
+    with open("/proc/stat") as f:
+        v = [int(x) for x in f.readline().split()[1:9]]
+    user, nice, system, _idle, _iowait, irq, softirq, steal = v
+    return user + nice + system + irq + softirq, steal
+
+
+def steal_share(before, after):
+    """Of the CPU time asked for between two readings, the share the hypervisor gave to others: on a shared VM
+    the cause of a slow section, which the load average does not show."""
+    busy, steal = after[0] - before[0], after[1] - before[1]
+    return steal / max(busy + steal, 1)
+
 
 def learner_case(algo, k, dims, es_alpha=0.2):
     obs, act = DIMS[dims]
@@ -461,7 +477,9 @@ def report(info, profile, res):
     checks = []
     lines = [f"es-rl performance, profile {profile}: commit {info['commit'][:12]}{' (dirty)' * info['dirty']}, "
              f"{info['cpu_model']}, {info['cores']} cores{', AVX-512' * info['avx512f']}, "
-             f"load {info['load_start']:.1f} -> {info['load_end']:.1f}, {info['date']}"]
+             f"load {info['load_start']:.1f} -> {info['load_end']:.1f}, {info['date']}",
+             "  steal, the CPU time asked for that the hypervisor gave to others: " +
+             ", ".join(f"{name} {100 * share:.0f} %" for name, share in info["steal"].items())]
 
     def check(name, value_text, target_text, ok):
         checks.append({"figure": name, "value": value_text, "target": target_text, "verdict": verdict(ok)})
@@ -608,13 +626,23 @@ def main():
     info = machine_info()
     start = time.time()
     tmp = tempfile.mkdtemp(prefix="es_perf.")
+    res, info["steal"] = {}, {}
+    first = cpu_busy_and_steal()
     try:
-        res = {name: SECTIONS[name](PROFILES[profile], tmp) for name in sections}
+        for name in sections:
+            before = cpu_busy_and_steal()
+            res[name] = SECTIONS[name](PROFILES[profile], tmp)
+            info["steal"][name] = steal_share(before, cpu_busy_and_steal())
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+    info["steal"]["whole run"] = steal_share(first, cpu_busy_and_steal())
     info["load_end"] = os.getloadavg()[0]
     info["wall_s"] = time.time() - start
     checks = report(info, profile, res)
+    if set(sections) == set(SECTIONS):  # the issue's bound on the one command
+        limit = PROFILE_MAX_S[profile]
+        checks.append({"figure": "whole run", "value": f"{info['wall_s']:.0f} s", "target": f"<={limit} s",
+                       "verdict": verdict(info["wall_s"] <= limit)})
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
     with open(out, "w") as f:
         json.dump({"machine": info, "profile": profile, "settings": PROFILES[profile], "results": res,
