@@ -9,15 +9,17 @@
 // (ood_regression.h): a behaviour model (behavior_vae.h) trains alongside, and every critic also regresses the
 // policy's actions at s and s' to the behaviour's best value there.
 
+#include <chrono>
 #include <optional>
 #include <vector>
 
 #include "common/action_box.h"
 #include "common/nn/adam.h"
+#include "common/nn/thread_pool.h"
 #include "common/rng.h"
 #include "learner/agent.h"
-#include "learner/conservative_penalty.h"
 #include "learner/behavior_vae.h"
+#include "learner/conservative_penalty.h"
 #include "learner/critic_ensemble.h"
 #include "learner/ood_regression.h"
 #include "learner/tanh_gaussian.h"
@@ -45,6 +47,7 @@ struct SacConfig {
   BehaviorVaeConfig vae;        // MCQ's behaviour model
   EsConfig es;
   int threads = 1;              // learner threads (critics and layer products are shared); any count, same bits
+  std::chrono::microseconds idle_spin = nn::ThreadPool::kDefaultIdleSpin;  // an idle thread's spin before it blocks
 };
 
 // REDQ's target subset: *out = m distinct indices of 0 … pool->size()−1, uniformly, by a partial Fisher–Yates

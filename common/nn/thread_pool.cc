@@ -8,9 +8,6 @@
 namespace es::nn {
 namespace {
 
-// How long a worker keeps spinning for the next task before it blocks: longer than the gaps between one update's
-// layers, shorter than an env step, so a learner waiting for data does not hold a core.
-constexpr std::chrono::microseconds kSpinFor{50};
 // Pauses the caller spins through, waiting for the workers, before it starts yielding its core to them; and how
 // often a spinning worker yields. Both only matter when the machine has fewer free cores than the pool has threads
 // (two threads on one core: 13% faster than without the worker's yields, no change on two free cores).
@@ -27,7 +24,7 @@ inline void cpu_relax() {
 
 }  // namespace
 
-ThreadPool::ThreadPool(int threads) {
+ThreadPool::ThreadPool(int threads, std::chrono::microseconds idle_spin) : idle_spin_(idle_spin) {
   if (threads < 1)
     throw std::invalid_argument("thread pool: threads must be at least 1, got " + std::to_string(threads));
   workers_.reserve(static_cast<size_t>(threads - 1));
@@ -67,7 +64,7 @@ void ThreadPool::dispatch(void* task, Call call) {
 void ThreadPool::worker(int part) {
   int64_t seen = 0;
   for (;;) {
-    const auto spin_until = std::chrono::steady_clock::now() + kSpinFor;
+    const auto spin_until = std::chrono::steady_clock::now() + idle_spin_;
     int64_t g = generation_.load(std::memory_order_acquire);
     for (int spins = 0; g == seen; ++spins) {
       if (spins % kSpinsPerWorkerYield == kSpinsPerWorkerYield - 1) std::this_thread::yield();

@@ -47,6 +47,23 @@ TEST(ThreadPool, WakesWorkersThatWentToSleep) {
   EXPECT_EQ(total.load(), 5 * 3);
 }
 
+TEST(ThreadPool, AnIdleWorkerSpinsForItsIdleSpinThenBlocks) {
+  ThreadPool blocking(2);  // the default, 50 us
+  ThreadPool spinning(2, std::chrono::seconds(30));
+  blocking.run([](int, int) {});
+  spinning.run([](int, int) {});
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);  // a loaded machine
+  while (blocking.blocked_workers() == 0 && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  EXPECT_EQ(blocking.blocked_workers(), 1) << "blocked once its 50 us were up";
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // which the other's worker is too, at 50 us
+  EXPECT_EQ(spinning.blocked_workers(), 0) << "still spinning, within its 30 s";
+  std::atomic<int> total{0};
+  spinning.run([&](int part, int) { total += part + 1; });
+  blocking.run([&](int part, int) { total += part + 1; });
+  EXPECT_EQ(total.load(), 6) << "both take the next task";
+}
+
 TEST(ThreadPool, RefusesFewerThanOneThread) {
   EXPECT_THROW(ThreadPool(0), std::invalid_argument);
   EXPECT_THROW(ThreadPool(-2), std::invalid_argument);
