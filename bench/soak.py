@@ -2,16 +2,17 @@
 """es-rl's soak benchmark: deploy/es-launch run for a while, watched for what a run of weeks would accumulate.
 
 Every --sample-every-s it reads, for each process es-launch started (es-replay, es-learner, each es-actor): its
-resident memory, open file descriptors and threads; and the replay's size (its status lines), the run directory's
-bytes and the journal's segments. At the end it stops the run as Ctrl-C would and checks that it stopped cleanly
-(the learner checkpointed, the replay wrote its final snapshot). It prints, per process, the growth after the
-warm-up (the first quarter) as a least-squares slope per hour; for the replay, its memory per stored transition
-(the slope of its memory over its size), which its buffer's layout bounds. Standard library only; run it on an
+resident memory, open file descriptors and threads; the run directory's bytes and the journal's segments; and,
+from the replay's status lines, its size at each sample. At the end it stops the run as Ctrl-C would and checks
+that it stopped cleanly (the learner checkpointed, the replay wrote its final snapshot). It prints, per process,
+the growth after the warm-up (the first quarter) as a least-squares slope per hour; for the replay, its memory per
+stored transition (the slope of its memory over its size), which its buffer's layout bounds. Standard library only; run it on an
 otherwise idle machine. A restarted process (another pid under one role) is reported, and its series restarts.
 
   python3 bench/soak.py [--minutes 20] [--actors 2] [--env Hopper-v2] [--out FILE.json]
 """
 import argparse
+import datetime
 import json
 import os
 import re
@@ -82,18 +83,27 @@ def dir_bytes(path):
     return total
 
 
-def replay_size(run_dir):
-    """The stored transitions in the replay's last status line, or None before its first."""
-    size = None
+def replay_sizes(run_dir):
+    """(epoch seconds, stored transitions) from each of the replay's status lines."""
+    out = []
     try:
         with open(os.path.join(run_dir, "logs", "replay.log")) as f:
             for line in f:
-                m = re.search(r"\] size (\d+)/", line)
+                m = re.match(r"\[(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d\.\d+)\].*\] size (\d+)/", line)
                 if m:
-                    size = int(m.group(1))
+                    at = datetime.datetime.strptime(m.group(1), "%Y-%m-%d %H:%M:%S.%f").timestamp()  # local time
+                    out.append((at, int(m.group(2))))
     except OSError:
         pass
-    return size
+    return out
+
+
+def size_at(sizes, at):
+    """The replay's size at epoch second `at`, interpolated between its status lines; None outside them."""
+    for (t0, n0), (t1, n1) in zip(sizes, sizes[1:]):
+        if t0 <= at <= t1:
+            return n0 + (n1 - n0) * (at - t0) / (t1 - t0) if t1 > t0 else n0
+    return None
 
 
 def slope_per_hour(points):
@@ -159,7 +169,7 @@ def main():
                 s["points"].append((t, sample))
             journal = [n for n in os.listdir(run_dir) if ".journal." in n] if os.path.isdir(run_dir) else []
             replay = series.get("es-replay", {}).get("points", [])
-            samples.append({"t": t, "replay_size": replay_size(run_dir),
+            samples.append({"t": t, "epoch_s": time.time(),
                             "replay_rss_mb": replay[-1][1]["rss_mb"] if replay and replay[-1][0] == t else None,
                             "run_dir_mb": dir_bytes(run_dir) / 2**20, "journal_segments": len(journal)})
     finally:
@@ -212,8 +222,11 @@ def main():
             verdict = f"<={MAX_GROWTH_MB_PER_H:g} MB/h, fixed fds {perf.verdict(ok)}"
         lines.append(f"  {key:<14} {rss[0][1]:6.1f} -> {rss[-1][1]:5.1f} {growth:+12.1f} "
                      f"{min(fds):4d}-{max(fds):<4d} {min(threads):4d}-{max(threads):<4d} {verdict}")
-    sized = [s for s in samples if s["t"] >= warm and s["replay_size"] is not None and s["replay_rss_mb"] is not None]
-    per_transition = slope([s["replay_size"] for s in sized], [s["replay_rss_mb"] * 2**20 for s in sized])
+    sizes = replay_sizes(run_dir)  # its status lines come every 30 s: each sample's size is interpolated
+    for sample in samples:
+        sample["replay_size"] = size_at(sizes, sample["epoch_s"])
+    sized = [x for x in samples if x["t"] >= warm and x["replay_size"] is not None and x["replay_rss_mb"] is not None]
+    per_transition = slope([x["replay_size"] for x in sized], [x["replay_rss_mb"] * 2**20 for x in sized])
     ok = per_transition <= REPLAY_BYTES_OVER_LAYOUT * layout
     checks.append({"figure": "es-replay bytes per stored transition", "value": f"{per_transition:.1f}",
                    "target": f"<={REPLAY_BYTES_OVER_LAYOUT:g}x layout {layout}", "verdict": perf.verdict(ok)})
