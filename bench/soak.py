@@ -6,8 +6,9 @@ resident memory, open file descriptors and threads; the run directory's bytes an
 from the replay's status lines, its size at each sample. At the end it stops the run as Ctrl-C would and checks
 that it stopped cleanly (the learner checkpointed, the replay wrote its final snapshot). It prints, per process,
 the growth after the warm-up (the first quarter) as a least-squares slope per hour; for the replay, its memory per
-stored transition (the slope of its memory over its size), which its buffer's layout bounds. Standard library only; run it on an
-otherwise idle machine. A restarted process (another pid under one role) is reported, and its series restarts.
+stored transition (the slope of its memory over its size), which its buffer's layout bounds. Standard library
+only; run it on an otherwise idle machine. A restarted process (another pid under one role) is reported, and its
+series restarts.
 
   python3 bench/soak.py [--minutes 20] [--actors 2] [--env Hopper-v2] [--out FILE.json]
 """
@@ -237,7 +238,8 @@ def main():
         hours = max(last["t"] - first["t"], 1) / 3600
         lines.append(f"  run directory {first['run_dir_mb']:.1f} -> {last['run_dir_mb']:.1f} MB "
                      f"({(last['run_dir_mb'] - first['run_dir_mb']) / hours:.0f} MB/h, the replay's snapshot and "
-                     f"journal with its buffer); journal segments at most {max(s['journal_segments'] for s in samples)}")
+                     f"journal with its buffer); journal segments at most "
+                     f"{max(x['journal_segments'] for x in samples)}")
     lines.append(f"  restarts: {len(restarts)}" + "".join(f"; {r['role']} at {r['at_s']:.0f} s" for r in restarts))
     for name, ok in clean.items():
         checks.append({"figure": name, "value": str(ok), "target": "True", "verdict": perf.verdict(ok)})
