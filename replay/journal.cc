@@ -227,7 +227,7 @@ std::string JournalWriter::append(const std::string& routing_id, const std::stri
   uint32_t crc = crc32c(record_.data() + 8, size);
   std::array<iovec, 7> pieces;  // the record's head, then the six fields
   size_t used = 0;
-  pieces[used++] = {.iov_base = nullptr, .iov_len = record_.size()};  // the buffer may move as fields append
+  pieces[used++] = {.iov_base = record_.data(), .iov_len = record_.size()};
   for (const Matrix* m : fields(batch)) {
     const size_t bytes = sizeof(float) * static_cast<size_t>(m->size());
     crc = crc32c(m->data(), bytes, crc);
@@ -237,7 +237,6 @@ std::string JournalWriter::append(const std::string& routing_id, const std::stri
   const auto size32 = static_cast<uint32_t>(size);
   std::memcpy(record_.data(), &size32, sizeof size32);
   std::memcpy(record_.data() + 4, &crc, sizeof crc);
-  pieces[0].iov_base = record_.data();
   return write_whole(pieces.data(), static_cast<int>(used));
 }
 
