@@ -3,7 +3,7 @@
 
 Every --sample-every-s it reads, for each process es-launch started (es-replay, es-learner, each es-actor): its
 resident memory, open file descriptors and threads; the run directory's bytes and the journal's segments; and,
-from the replay's status lines, its size at each sample. At the end it stops the run as Ctrl-C would and checks
+from the replay's status lines, its size at each sample. At the end it stops the run (SIGTERM) and checks
 that it stopped cleanly (the learner checkpointed, the replay wrote its final snapshot). It prints, per process,
 the growth after the warm-up (the first quarter) as a least-squares slope per hour; for the replay, its memory per
 stored transition (the slope of its memory over its size), which its buffer's layout bounds. Standard library
@@ -174,12 +174,14 @@ def main():
                             "replay_rss_mb": replay[-1][1]["rss_mb"] if replay and replay[-1][0] == t else None,
                             "run_dir_mb": dir_bytes(run_dir) / 2**20, "journal_segments": len(journal)})
     finally:
+        # SIGTERM, not Ctrl-C's SIGINT: a shell started by a background job (nohup, cron, &) has SIGINT ignored from
+        # its start, and bash cannot trap a signal it inherited ignored. es-launch takes both as a stop.
         if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
+            proc.send_signal(signal.SIGTERM)
         try:
             status = proc.wait(180)
         except subprocess.TimeoutExpired:
-            proc.kill()
+            os.killpg(proc.pid, signal.SIGKILL)  # its processes too: es-launch leads their process group
             status = "killed after 180 s"
     wall = time.time() - start
     logs = {}
@@ -193,9 +195,11 @@ def main():
     # flags, all float32.
     dims = next((re.search(r"\(obs (\d+), act (\d+)\)", line) for line in logs["replay"] if "serving" in line), None)
     layout = 4 * (2 * int(dims.group(1)) + int(dims.group(2)) + 3) if dims else float("nan")
+    stopping = max((i for i, line in enumerate(logs["replay"]) if line.endswith("] stopping")), default=None)
     clean = {"es-launch status 130 (interrupted)": status == 130,
              "learner checkpointed at the stop": any("interrupted at" in line for line in logs["learner"][-20:]),
-             "replay wrote its final snapshot": any("snapshot of" in line for line in logs["replay"][-5:])}
+             "replay wrote its final snapshot": stopping is not None and
+             any("snapshot of" in line for line in logs["replay"][stopping:])}
 
     checks = []
     lines = [f"es-rl soak: commit {info['commit'][:12]}{' (dirty)' * info['dirty']}, {info['cpu_model']}, "
