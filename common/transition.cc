@@ -43,7 +43,7 @@ bool not_a_flag(const char* field, const Matrix& v, std::string* error) {
 
 }  // namespace
 
-// The messages are built only for a batch refused: a stream's construction costs as much as checking a batch.
+// The messages are built only for a batch refused: every batch a replay stores comes here, and nearly all pass.
 std::string validate(const TransitionBatch& b, int obs_dim, int act_dim) {
   const Eigen::Index n = b.size();
   if (b.obs.rows() != obs_dim || b.next_obs.rows() != obs_dim)
