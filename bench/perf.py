@@ -162,8 +162,6 @@ def machine_info():
             "date": datetime.datetime.now().isoformat(timespec="seconds"), "load_start": os.getloadavg()[0]}
 
 
-# ---------------------------------------------------------------------------------------------------- learner
-
 def cpu_busy_and_steal():
     """Jiffies the CPUs ran (user, nice, system, irq, softirq) and were stolen, summed over CPUs (/proc/stat)."""
     with open("/proc/stat") as f:
@@ -178,6 +176,8 @@ def steal_share(before, after):
     busy, steal = after[0] - before[0], after[1] - before[1]
     return steal / max(busy + steal, 1)
 
+
+# ---------------------------------------------------------------------------------------------------- learner
 
 def learner_case(algo, k, dims, es_alpha=0.2):
     obs, act = DIMS[dims]

@@ -107,18 +107,8 @@ def size_at(sizes, at):
     return None
 
 
-def slope_per_hour(points):
-    """Least-squares slope of (seconds, value) points, per hour; NaN with fewer than 3."""
-    if len(points) < 3:
-        return float("nan")
-    n = len(points)
-    mt = sum(t for t, _ in points) / n
-    mv = sum(v for _, v in points) / n
-    var = sum((t - mt) ** 2 for t, _ in points)
-    return 3600 * sum((t - mt) * (v - mv) for t, v in points) / var if var > 0 else float("nan")
-
-
 def slope(xs, ys):
+    """The least-squares slope of ys over xs; NaN with fewer than 3 points."""
     n = len(xs)
     if n < 3:
         return float("nan")
@@ -215,7 +205,7 @@ def main():
         rss = [(t, s["rss_mb"]) for t, s in points]
         fds = [s["fds"] for _, s in points]
         threads = [s["threads"] for _, s in points]
-        growth = slope_per_hour(rss)
+        growth = 3600 * slope([t for t, _ in rss], [mb for _, mb in rss])  # MB per hour
         results[key] = {"rss_mb_first": rss[0][1], "rss_mb_last": rss[-1][1], "growth_mb_per_h": growth,
                         "fds": [min(fds), max(fds)], "threads": [min(threads), max(threads)]}
         verdict = ""
