@@ -71,7 +71,7 @@ steps=$(csv_last "$run/fleet.csv" env_steps)
 { [ "${steps:-0}" -ge $((fleet_steps + 2000)) ] && [ "$steps" -le $((fleet_steps + 4000)) ]; } ||
   fail "the resumed run ended at ${steps:-no} fleet env steps, not $((fleet_steps + 2000)) or a little over"
 # Each replay served with the run's settings (its config.toml), not the defaults: the flags' --buffer-size.
-serving=$(grep -c "serving Hopper-v2 .* capacity 50000," "$run/logs/replay.log")
+serving=$(grep -c "serving Hopper-v2 .* capacity $buffer_size," "$run/logs/replay.log")
 [ "$serving" = 3 ] ||
   fail "$serving of 3 replays served with the run's settings: $(grep serving "$run/logs/replay.log")"
 ok "es-launch -- --resume restored the $stored transitions and ran on from $fleet_steps to $steps fleet env steps"

@@ -56,8 +56,10 @@ kill -KILL "$(pgrep -f -- "es-replay .*--actor-bind tcp://127.0.0.1:$base ")"
 wait_until 20 "es-launch starts es-replay again" said "starting es-replay again (restart 1 of at most 1)"
 wait_until 20 "the new es-replay restores its journal" grep -q "from the journal" "$run/logs/replay.log"
 restored=$(grep -o '[0-9]* transitions ([0-9]* inserted) in all' "$run/logs/replay.log" | head -n 1 | cut -d' ' -f1)
-[ "${restored:-0}" -ge "$counted" ] ||
-  fail "es-replay restored ${restored:-no} transitions, fewer than the $counted it had acknowledged"
+# A buffer that has wrapped holds its capacity, the newest of what it acknowledged.
+held=$((counted < buffer_size ? counted : buffer_size))
+[ "${restored:-0}" -ge "$held" ] ||
+  fail "es-replay restored ${restored:-no} transitions, fewer than the $held it held of the $counted it had acknowledged"
 wait_until 60 "the learner trains on (500 updates past $before)" updates_reach "$run/train.csv" $((before + 500))
 ok "es-replay, killed, was started again from its journal: $restored transitions (it had acknowledged" \
   "$counted), and the learner trained on: $before -> $(updates) updates"

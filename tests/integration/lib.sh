@@ -13,8 +13,9 @@ for b in "$replay_bin" "$learner_bin" "$actor_bin"; do
 done
 
 # Hopper-v2 (the default env), small and quick: tiny networks and batches; evaluations and logging rows come often.
+buffer_size=50000
 # shellcheck disable=SC2054  # 32,32 is one value
-flags=(--hidden 32,32 --batch-size 64 --buffer-size 50000 --start-steps 500 --eval-every 2000
+flags=(--hidden 32,32 --batch-size 64 --buffer-size "$buffer_size" --start-steps 500 --eval-every 2000
        --eval-episodes 1 --log-every 50 --seed 3)
 
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/es_integration.XXXXXX")
