@@ -8,7 +8,7 @@ gtest_discover_tests(integration_test TEST_PREFIX integration. DISCOVERY_TIMEOUT
 
 foreach(scenario fleet_trains launch_interrupted launch_port_taken launch_run_in_use actor_rejoins replay_restarts
          learner_restarts learner_checkpoint_evals mismatched_actor paused_peers
-         launch_restarts launch_diverged)
+         launch_restarts launch_diverged launch_killed)
   add_test(NAME integration.${scenario}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/${scenario}_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
   # One scenario at a time: each runs four processes, and on a small machine two at once would starve each other.
