@@ -18,14 +18,13 @@
 #include "common/run_dir.h"
 #include "common/stats.h"
 #include "common/transition.h"
+#include "tests/common/temp_dir.h"
 
 namespace es {
 namespace {
 
 std::string temp_path(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() / ("es_common_test_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  return (dir / name).string();
+  return (test::process_scratch_dir("es_common_test") / name).string();
 }
 
 TEST(Rng, SameSeedSameStreamDifferentSeedDifferentStream) {

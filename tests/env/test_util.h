@@ -1,12 +1,9 @@
 #pragma once
 // Helpers shared by the env tests.
 
-#include <unistd.h>
-
 #include <gtest/gtest.h>
 
 #include <array>
-#include <atomic>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -20,6 +17,7 @@
 #include <vector>
 
 #include "common/env/hopper.h"
+#include "tests/common/temp_dir.h"
 
 namespace es::env::testing {
 
@@ -165,26 +163,7 @@ inline void expect_termination_on_step_1000_is_not_truncation(MujocoEnv& env, st
   EXPECT_FALSE(r.truncated);
 }
 
-// A fresh directory, unique per process (ctest may run tests in parallel), removed on destruction.
-class TempDir {
- public:
-  TempDir() {
-    static std::atomic<int> counter{0};
-    path_ = std::filesystem::temp_directory_path() /
-            ("es_env_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
-    std::filesystem::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  const std::filesystem::path& path() const { return path_; }
-
- private:
-  std::filesystem::path path_;
-};
+using test::TempDir;
 
 inline void write_file(const std::filesystem::path& path, const std::string& text) {
   std::ofstream(path) << text;

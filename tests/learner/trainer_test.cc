@@ -10,12 +10,13 @@
 #include <sstream>
 
 #include "tests/common/framed_file_util.h"
+#include "tests/common/temp_dir.h"
 
 namespace es {
 namespace {
 
 std::filesystem::path fresh_dir(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() / ("es_trainer_test_" + std::to_string(::getpid())) / name;
+  const auto dir = test::process_scratch_dir("es_trainer_test") / name;
   std::filesystem::remove_all(dir);
   return dir;
 }

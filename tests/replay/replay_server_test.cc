@@ -6,7 +6,6 @@
 #include <gtest/gtest.h>
 
 #include <sys/stat.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -21,6 +20,7 @@
 
 #include "actor/replay_sink.h"
 #include "replay/snapshot.h"
+#include "tests/common/temp_dir.h"
 #include "tests/replay/test_util.h"
 
 namespace es {
@@ -883,8 +883,8 @@ TEST(ReplayServer, RefusesAPeerIdAnotherConnectedActorHoldsUntilItsConnectionIsG
 }
 
 TEST(ReplayServer, RestartsFromASnapshotWithTheSameTransitionsAndCountsWhatWasLost) {
-  const auto dir = std::filesystem::temp_directory_path() / ("es_replay_server_test_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
+  const test::TempDir scratch("es_replay_server_test");
+  const std::filesystem::path& dir = scratch.path();
   ReplayServerConfig c = config();
   c.snapshot_path = (dir / "replay.snap").string();
   {
@@ -914,12 +914,10 @@ TEST(ReplayServer, RestartsFromASnapshotWithTheSameTransitionsAndCountsWhatWasLo
   EXPECT_TRUE(actor.ack().accepted());
   // The snapshot remembered sequence 6, so 7, 8 (never sent here) and 9 (refused before the Hello) are lost.
   EXPECT_TRUE(eventually(*second, [](const ReplayServerStats& st) { return st.size == 70 && st.lost_batches == 3; }));
-  std::filesystem::remove_all(dir);
 }
 
 // A config whose snapshots go to dir (created here, removed by the caller), periodically every every_s seconds.
 ReplayServerConfig snapshotting_config(const std::filesystem::path& dir, double every_s) {
-  std::filesystem::create_directories(dir);
   ReplayServerConfig c = config();
   c.snapshot_path = (dir / "replay.snap").string();
   c.snapshot_every_s = every_s;
@@ -929,7 +927,8 @@ ReplayServerConfig snapshotting_config(const std::filesystem::path& dir, double 
 // Periodic snapshots are written by a child from the state at its fork, while the server goes on answering. Here
 // the child is held at its first step (its .tmp is a FIFO nobody reads), and the server stores and samples on.
 TEST(ReplayServer, AnswersWhileAPeriodicSnapshotIsWrittenAndItsFinalOneStopsIt) {
-  const auto dir = std::filesystem::temp_directory_path() / ("es_replay_background_" + std::to_string(::getpid()));
+  const test::TempDir scratch("es_replay_background");
+  const std::filesystem::path& dir = scratch.path();
   const ReplayServerConfig c = snapshotting_config(dir, 0.05);
   ASSERT_EQ(::mkfifo((c.snapshot_path + ".tmp").c_str(), 0600), 0);
   Connected s(c);
@@ -953,11 +952,11 @@ TEST(ReplayServer, AnswersWhileAPeriodicSnapshotIsWrittenAndItsFinalOneStopsIt) 
   EXPECT_EQ(st.snapshots, 1u);
   EXPECT_EQ(st.failed_snapshots, 0u);
   EXPECT_EQ(read_snapshot(c.snapshot_path, c.shape).buffer.size(), 40);
-  std::filesystem::remove_all(dir);
 }
 
 TEST(ReplayServer, APeriodicSnapshotHoldsTheStoredTransitionsAndAFailedOneIsLoggedAndCounted) {
-  const auto dir = std::filesystem::temp_directory_path() / ("es_replay_periodic_" + std::to_string(::getpid()));
+  const test::TempDir scratch("es_replay_periodic");
+  const std::filesystem::path& dir = scratch.path();
   const ReplayServerConfig c = snapshotting_config(dir, 0.05);
   std::ostringstream log_text;
   auto sink = std::make_shared<spdlog::sinks::ostream_sink_mt>(log_text);
@@ -990,7 +989,8 @@ TEST(ReplayServer, APeriodicSnapshotHoldsTheStoredTransitionsAndAFailedOneIsLogg
 // A replay that dies (here: stopped with no final snapshot, which leaves its files as a kill -9 would) loses none
 // of the batches it acknowledged: the journal holds them, with the actors' sequences.
 TEST(ReplayServer, ARestoreAfterADeathWithoutASnapshotHasEveryAcknowledgedBatchFromTheJournal) {
-  const auto dir = std::filesystem::temp_directory_path() / ("es_replay_journal_" + std::to_string(::getpid()));
+  const test::TempDir scratch("es_replay_journal");
+  const std::filesystem::path& dir = scratch.path();
   ReplayServerConfig c = snapshotting_config(dir, 0);
   {
     Connected first(c);
@@ -1034,13 +1034,13 @@ TEST(ReplayServer, ARestoreAfterADeathWithoutASnapshotHasEveryAcknowledgedBatchF
   RunningServer fourth(c);
   EXPECT_EQ(fourth->stats().size, 10) << "the fresh replay's journal, not the earlier replay's snapshot";
   fourth.stop();
-  std::filesystem::remove_all(dir);
 }
 
 // Samples are not journaled: a restore books the journal's inserts as sampled at the ratio, within the limiter's
 // tolerance, instead of owing the learner every sample since the last snapshot again (a burst of extra updates).
 TEST(ReplayServer, ARestoreFromTheJournalLeavesTheLimiterWithinItsTolerance) {
-  const auto dir = std::filesystem::temp_directory_path() / ("es_replay_journal3_" + std::to_string(::getpid()));
+  const test::TempDir scratch("es_replay_journal3");
+  const std::filesystem::path& dir = scratch.path();
   ReplayServerConfig c = snapshotting_config(dir, 0);
   {
     Connected first(c);  // a tolerance of 1e6: nothing is held
@@ -1058,14 +1058,14 @@ TEST(ReplayServer, ARestoreFromTheJournalLeavesTheLimiterWithinItsTolerance) {
   for (uint64_t id = 1; id <= 4; ++id) learner.send(sample_request(id, 8));
   EXPECT_EQ(learner.sample_reply().request_id(), 1u);
   EXPECT_FALSE(learner.receive(200ms)) << "the learner was owed the journal's 30 samples";
-  std::filesystem::remove_all(dir);
 }
 
 // The batches stored after a periodic snapshot are in the journal's later segments: the snapshot and the journal
 // after it give every acknowledged batch, each once. Here the snapshots after the first ones never finish (their
 // .tmp is a FIFO nobody reads), so the snapshot file holds 30 and the journal the 20 after.
 TEST(ReplayServer, ARestoreGetsThePeriodicSnapshotAndTheBatchesJournaledAfterIt) {
-  const auto dir = std::filesystem::temp_directory_path() / ("es_replay_journal2_" + std::to_string(::getpid()));
+  const test::TempDir scratch("es_replay_journal2");
+  const std::filesystem::path& dir = scratch.path();
   ReplayServerConfig c = snapshotting_config(dir, 0.05);
   {
     Connected first(c);
@@ -1099,7 +1099,6 @@ TEST(ReplayServer, ARestoreGetsThePeriodicSnapshotAndTheBatchesJournaledAfterIt)
             std::string::npos)
       << log_text.str();
   second.stop();
-  std::filesystem::remove_all(dir);
 }
 
 TEST(ReplayServer, RefusesARestoreWithoutASnapshotOrAJournal) {

@@ -2,8 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include <unistd.h>
-
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -11,6 +9,7 @@
 
 #include "proto/wire.h"
 #include "tests/common/framed_file_util.h"
+#include "tests/common/temp_dir.h"
 #include "tests/replay/test_util.h"
 
 namespace es {
@@ -21,9 +20,7 @@ using test::numbered;
 using test::write_reframed;
 
 std::string temp_path(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() / ("es_snapshot_test_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  return (dir / name).string();
+  return (test::process_scratch_dir("es_snapshot_test") / name).string();
 }
 
 ReplayShape shape(int64_t capacity = 8, uint32_t env_digest = 0x1234abcd) {
