@@ -19,6 +19,9 @@ namespace {
   // Dies with the replay: an orphan would go on holding the snapshot's lock and writing its .tmp.
   ::prctl(PR_SET_PDEATHSIG, SIGKILL);
   if (::getppid() != parent) ::_exit(3);
+  // Background work: on a machine whose cores the learner and actors keep busy, they go first.
+  // A positive increment cannot fail; were it to, the snapshot would still be written, at the replay's priority.
+  [[maybe_unused]] const int niceness = ::nice(kSnapshotNiceIncrement);
   int status = 0;
   try {
     write_snapshot(path, state);

@@ -3,8 +3,8 @@
 // goes on answering while gigabytes go to disk (a full Humanoid buffer is 3 GB). The image is the state at the
 // fork, whole and consistent. The child touches nothing but the state and the file (no sockets, no logger), and
 // dies with the thread that started it (PR_SET_PDEATHSIG; es-replay serves on its main thread): a replay killed
-// mid-snapshot leaves the previous file whole, as a synchronous write would. At most one is written at a time.
-// Not thread-safe.
+// mid-snapshot leaves the previous file whole, as a synchronous write would. The child runs niced by
+// kSnapshotNiceIncrement below the replay. At most one is written at a time. Not thread-safe.
 
 #include <sys/types.h>
 
@@ -16,6 +16,8 @@
 #include "replay/replay_state.h"
 
 namespace es {
+
+inline constexpr int kSnapshotNiceIncrement = 10;
 
 struct SnapshotOutcome {
   std::string error;  // empty when the snapshot was written

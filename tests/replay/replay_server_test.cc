@@ -916,7 +916,7 @@ TEST(ReplayServer, RestartsFromASnapshotWithTheSameTransitionsAndCountsWhatWasLo
   EXPECT_TRUE(eventually(*second, [](const ReplayServerStats& st) { return st.size == 70 && st.lost_batches == 3; }));
 }
 
-// A config whose snapshots go to dir (created here, removed by the caller), periodically every every_s seconds.
+// A config whose snapshots go to dir (the caller's scratch directory), periodically every every_s seconds.
 ReplayServerConfig snapshotting_config(const std::filesystem::path& dir, double every_s) {
   ReplayServerConfig c = config();
   c.snapshot_path = (dir / "replay.snap").string();

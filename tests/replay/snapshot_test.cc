@@ -1,13 +1,22 @@
 #include "replay/snapshot.h"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <numeric>
+#include <sstream>
+#include <thread>
+#include <vector>
 
 #include "proto/wire.h"
+#include "replay/background_snapshot.h"
 #include "tests/common/framed_file_util.h"
 #include "tests/common/temp_dir.h"
 #include "tests/replay/test_util.h"
@@ -167,6 +176,49 @@ TEST(Snapshot, AnEmptyReplayRoundTrips) {
   const ReplayState restored = read_snapshot(path, shape());
   EXPECT_EQ(restored.buffer.size(), 0);
   EXPECT_EQ(restored.actors.size(), 0u);
+}
+
+// The children of this process, by /proc (a BackgroundSnapshot keeps its child's pid to itself).
+std::vector<pid_t> children() {
+  std::vector<pid_t> out;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
+    const std::string name = entry.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::ifstream stat(entry.path() / "stat");
+    std::string line;
+    if (!std::getline(stat, line) || line.rfind(')') == std::string::npos) continue;
+    std::istringstream after(line.substr(line.rfind(')') + 2));
+    char state = 0;
+    pid_t ppid = 0;
+    after >> state >> ppid;
+    if (ppid == ::getpid() && state != 'Z') out.push_back(std::stoi(name));
+  }
+  return out;
+}
+
+// The writer is background work: its child runs niced below the replay, so that the learner and actors sharing
+// its cores go first. Here the child is held at its first step (its .tmp is a FIFO nobody reads).
+TEST(BackgroundSnapshot, ItsChildRunsNicedBelowTheReplayAndCancelEndsIt) {
+  const std::string path = temp_path("held.snap");
+  ASSERT_EQ(::mkfifo((path + ".tmp").c_str(), 0600), 0);
+  BackgroundSnapshot snapshot;
+  snapshot.start(path, filled_state());
+  ASSERT_TRUE(snapshot.running());
+  const std::vector<pid_t> held = children();
+  ASSERT_EQ(held.size(), 1u);
+  const int replay_nice = ::getpriority(PRIO_PROCESS, 0);
+  const int expected = std::min(replay_nice + kSnapshotNiceIncrement, 19);
+  int child_nice = replay_nice;
+  for (int i = 0; i < 2000 && child_nice != expected; ++i) {  // set by the child after the fork
+    child_nice = ::getpriority(PRIO_PROCESS, static_cast<id_t>(held[0]));
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  EXPECT_EQ(child_nice, expected);
+  EXPECT_FALSE(snapshot.poll().has_value()) << "the held child ended";
+  snapshot.cancel();
+  EXPECT_FALSE(snapshot.running());
+  EXPECT_TRUE(children().empty());
+  EXPECT_FALSE(std::filesystem::exists(path)) << "a cancelled snapshot left a file";
 }
 
 }  // namespace
