@@ -70,16 +70,35 @@ EIGEN_ALWAYS_INLINE void store(const Epilogue& ep, const P& acc, float* c_ij, In
 // C(i0 + [0, rows), j0 + [0, cols)) ← epilogue(Σ_p A(·, p) B(p, ·)), with A(i0 + r, p) at a[r + p * a_step] and
 // B(p, j0 + t) at b[p * b_step + t * b_col]. rows ≤ kMv packets, cols ≤ kCols; missing columns repeat the last
 // one, so that every load stays inside B. Each element is one multiply-add chain over p = 0, 1, …, k − 1.
+//
+// In an update the operands were last touched a network or more ago and have left the caches (measured: a 256-wide
+// layer's product takes a third longer with its operands in memory), and the hardware prefetcher does not look far
+// enough ahead for them. So the tile asks for its C's lines (and the post-activation's) before its multiply-adds,
+// and, unless a_next is null, for kMv packets of rows at a_next, laid out as A (the next row panel's A, read in
+// place), a tile ahead of their use, into L2.
 template <int kMv, Kind kKind, int kCols>
-EIGEN_ALWAYS_INLINE void tile(const Epilogue& ep, Index k, const float* a, Index a_step, const float* b, Index b_step,
-                              Index b_col, float* c, Index ldc, Index i0, Index j0, Index rows, Index cols) {
+EIGEN_ALWAYS_INLINE void tile(const Epilogue& ep, Index k, const float* a, Index a_step, const float* a_next,
+                              const float* b, Index b_step, Index b_col, float* c, Index ldc, Index i0, Index j0,
+                              Index rows, Index cols) {
   using namespace Eigen::internal;
   Index offset[kCols];
   for (int t = 0; t < kCols; ++t) offset[t] = std::min<Index>(t, cols - 1) * b_col;
+  for (int t = 0; t < std::min<Index>(kCols, cols); ++t) {
+    for (int v = 0; v < kMv; ++v) {
+      __builtin_prefetch(c + v * kPacketSize + t * ldc, /*rw=*/1);
+      if constexpr (kKind == Kind::kActivationGrad) {
+        __builtin_prefetch(ep.aux + i0 + v * kPacketSize + (j0 + t) * ep.aux_stride);
+      }
+    }
+  }
   Packet acc[kCols][kMv];
   for (int t = 0; t < kCols; ++t)
     for (int v = 0; v < kMv; ++v) acc[t][v] = pset1<Packet>(0.0f);
   for (Index p = 0; p < k; ++p, a += a_step, b += b_step) {
+    if (a_next != nullptr) {
+      for (int v = 0; v < kMv; ++v) __builtin_prefetch(a_next + v * kPacketSize, /*rw=*/0, /*locality=*/2);
+      a_next += a_step;
+    }
     Packet av[kMv];
     for (int v = 0; v < kMv; ++v) av[v] = ploadu<Packet>(a + v * kPacketSize);
     for (int t = 0; t < kCols; ++t) {
@@ -104,11 +123,16 @@ void pack_panel(const float* a, Index row_stride, Index col_stride, Index i, Ind
     // A transposed operand: whole packet × packet blocks go through registers, transposed.
     using Block = Eigen::internal::PacketBlock<Packet, kPacketSize>;
     const Index full_rows = rows / kPacketSize * kPacketSize;
+    // Each of the panel's rows is a stream of its own, more than the hardware prefetcher follows: each row's line
+    // two blocks on is asked for here.
+    constexpr Index kAhead = 2 * kPacketSize;
     for (; p0 + kPacketSize <= k; p0 += kPacketSize) {
       for (Index r = 0; r < full_rows; r += kPacketSize) {
         Block block;
         for (int q = 0; q < kPacketSize; ++q) {
-          block.packet[q] = Eigen::internal::ploadu<Packet>(a + (i + r + q) * row_stride + p0);
+          const float* row = a + (i + r + q) * row_stride + p0;
+          if (p0 + kAhead < k) __builtin_prefetch(row + kAhead);
+          block.packet[q] = Eigen::internal::ploadu<Packet>(row);
         }
         Eigen::internal::ptranspose(block);
         for (int q = 0; q < kPacketSize; ++q) Eigen::internal::pstoreu(dst + (p0 + q) * width + r, block.packet[q]);
@@ -131,19 +155,29 @@ struct Operands {
   Index b_step, b_col;  // B(p, j) at b[p * b_step + j * b_col]
 };
 
+// A row panel of A as a tile reads it: A(i + r, p) at data[r + p * step]; and the next panel's A, to be fetched
+// meanwhile, laid out alike (or null).
+struct PanelA {
+  const float* data;
+  Index step;
+  const float* next;
+};
+
 template <int kMv, Kind kKind>
-void panel_tile(const Epilogue& ep, Index k, const float* a, Index a_step, const Operands& o, float* c, Index ldc,
-                Index i, Index j, Index rows, Index cols) {
+void panel_tile(const Epilogue& ep, Index k, const PanelA& pa, const Operands& o, float* c, Index ldc, Index i, Index j,
+                Index rows, Index cols) {
+  const float *a = pa.data, *a_next = pa.next;
+  const Index a_step = pa.step;
   const float* b = o.b + j * o.b_col;
   float* c_ij = c + i + j * ldc;
   // A block's last columns, and products of 3 or 4 columns (an actor acting for 4 envs), on a tile just wide enough,
   // rather than the full one computing repeats of their last column.
   if (cols > kTileCols - 2) {
-    tile<kMv, kKind, kTileCols>(ep, k, a, a_step, b, o.b_step, o.b_col, c_ij, ldc, i, j, rows, cols);
+    tile<kMv, kKind, kTileCols>(ep, k, a, a_step, a_next, b, o.b_step, o.b_col, c_ij, ldc, i, j, rows, cols);
   } else if (cols > 2) {
-    tile<kMv, kKind, kTileCols - 2>(ep, k, a, a_step, b, o.b_step, o.b_col, c_ij, ldc, i, j, rows, cols);
+    tile<kMv, kKind, kTileCols - 2>(ep, k, a, a_step, a_next, b, o.b_step, o.b_col, c_ij, ldc, i, j, rows, cols);
   } else {
-    tile<kMv, kKind, 2>(ep, k, a, a_step, b, o.b_step, o.b_col, c_ij, ldc, i, j, rows, cols);
+    tile<kMv, kKind, 2>(ep, k, a, a_step, a_next, b, o.b_step, o.b_col, c_ij, ldc, i, j, rows, cols);
   }
 }
 
@@ -159,23 +193,30 @@ void blocked(const Epilogue& ep, const Operands& o, Range rows, Range cols, Inde
     for (Index i = rows.begin; i < rows.end; i += kPanelRows) {
       const Index panel_rows = std::min(kPanelRows, rows.end - i);
       const int mv = static_cast<int>((panel_rows + kPacketSize - 1) / kPacketSize);
-      const float* a = o.a + i;
-      Index a_step = o.a_col;
+      // The first column tile reads A from memory: the next panel's, where it is whole and read in place, as this
+      // one is, is fetched meanwhile.
+      const Index next = i + kPanelRows;
+      const bool fetch_next = j == cols.begin && !pack_all && next + kPanelRows <= rows.end;
+      PanelA pa{.data = o.a + i, .step = o.a_col, .next = fetch_next ? o.a + next : nullptr};
       if (pack_all || (pack_last && i + panel_rows == rows.end)) {
         // Packed on the first column tile; a panel starts after the full ones before it.
         float* panel = pack_all ? workspace + (i - rows.begin) * k : workspace;
-        a_step = mv * kPacketSize;
-        if (j == cols.begin) pack_panel(o.a, o.a_row, o.a_col, i, panel_rows, k, a_step, panel);
-        a = panel;
+        pa.step = mv * kPacketSize;
+        if (j == cols.begin) pack_panel(o.a, o.a_row, o.a_col, i, panel_rows, k, pa.step, panel);
+        pa.data = panel;
       }
       switch (mv) {
-        case 1: panel_tile<1, kKind>(ep, k, a, a_step, o, c, ldc, i, j, panel_rows, tile_cols); break;
-        case 2: panel_tile<2, kKind>(ep, k, a, a_step, o, c, ldc, i, j, panel_rows, tile_cols); break;
+        case 1:
+          panel_tile<1, kKind>(ep, k, pa, o, c, ldc, i, j, panel_rows, tile_cols);
+          break;
+        case 2:
+          panel_tile<2, kKind>(ep, k, pa, o, c, ldc, i, j, panel_rows, tile_cols);
+          break;
         case 3:
-          if constexpr (kPanel >= 3) panel_tile<3, kKind>(ep, k, a, a_step, o, c, ldc, i, j, panel_rows, tile_cols);
+          if constexpr (kPanel >= 3) panel_tile<3, kKind>(ep, k, pa, o, c, ldc, i, j, panel_rows, tile_cols);
           break;
         case 4:
-          if constexpr (kPanel >= 4) panel_tile<4, kKind>(ep, k, a, a_step, o, c, ldc, i, j, panel_rows, tile_cols);
+          if constexpr (kPanel >= 4) panel_tile<4, kKind>(ep, k, pa, o, c, ldc, i, j, panel_rows, tile_cols);
           break;
       }
     }
