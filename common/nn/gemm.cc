@@ -39,7 +39,11 @@ EIGEN_ALWAYS_INLINE P finish(const Epilogue& ep, const P& acc, const float* aux)
   using namespace Eigen::internal;
   if constexpr (kKind == Kind::kAccumulate) return padd(ploadu<P>(aux), acc);
   if constexpr (kKind == Kind::kAssign) return acc;
-  if constexpr (kKind == Kind::kBiasActivation) return detail::activate(ep.activation, padd(acc, ploadu<P>(aux)));
+  if constexpr (kKind == Kind::kBiasActivation) {
+    // ReLU, the hidden layers' activation, in line: a call, as the others take, costs more than its one max.
+    const P pre = padd(acc, ploadu<P>(aux));
+    return ep.activation == Activation::kRelu ? pmax(pre, pzero(pre)) : detail::activate(ep.activation, pre);
+  }
   if constexpr (kKind == Kind::kActivationGrad) return detail::activation_grad(ep.activation, ploadu<P>(aux), acc);
 }
 
