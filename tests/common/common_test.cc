@@ -24,7 +24,8 @@ namespace es {
 namespace {
 
 std::string temp_path(const std::string& name) {
-  return (test::process_scratch_dir("es_common_test") / name).string();
+  static const test::TempDir dir("es_common_test");  // removed when the process exits
+  return (dir.path() / name).string();
 }
 
 TEST(Rng, SameSeedSameStreamDifferentSeedDifferentStream) {

@@ -33,10 +33,4 @@ class TempDir {
   std::filesystem::path path_;
 };
 
-// This process's scratch directory for PREFIX's tests: made on first use, removed when the process exits.
-inline const std::filesystem::path& process_scratch_dir(const std::string& prefix) {
-  static const TempDir dir(prefix);
-  return dir.path();
-}
-
 }  // namespace es::test

@@ -16,7 +16,8 @@ namespace es {
 namespace {
 
 std::filesystem::path fresh_dir(const std::string& name) {
-  const auto dir = test::process_scratch_dir("es_trainer_test") / name;
+  static const test::TempDir scratch("es_trainer_test");  // removed when the process exits
+  const auto dir = scratch.path() / name;
   std::filesystem::remove_all(dir);
   return dir;
 }

@@ -29,7 +29,8 @@ using test::numbered;
 using test::write_reframed;
 
 std::string temp_path(const std::string& name) {
-  return (test::process_scratch_dir("es_snapshot_test") / name).string();
+  static const test::TempDir dir("es_snapshot_test");  // removed when the process exits
+  return (dir.path() / name).string();
 }
 
 ReplayShape shape(int64_t capacity = 8, uint32_t env_digest = 0x1234abcd) {
