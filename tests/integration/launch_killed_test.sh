@@ -22,14 +22,8 @@ ok "killed, es-launch left no process running"
 grep -q "stopping" "$run/logs/replay.log" || fail "es-replay did not stop as on SIGTERM"
 stored=$(grep -o 'snapshot of [0-9]* transitions' "$run/logs/replay.log" | tail -n 1 | grep -o '[0-9]*')
 [ -n "$stored" ] || fail "es-replay wrote no snapshot as it stopped"
-# Transitions acknowledged to each actor, as its last status line says.
-acked_total=0
-for i in 0 1; do
-  acked=$(grep -o '([0-9]* transitions)' "$run/logs/actor-$i.log" | tail -n 1 | grep -o '[0-9]*')
-  acked_total=$((acked_total + ${acked:-0}))
-done
-# A buffer that has wrapped holds its capacity, the newest of what it acknowledged.
-held=$((acked_total < buffer_size ? acked_total : buffer_size))
+acked_total=$(($(acked_transitions "$run/logs/actor-0.log") + $(acked_transitions "$run/logs/actor-1.log")))
+held=$(held_of "$acked_total")
 [ "$stored" -ge "$held" ] ||
   fail "the replay's snapshot holds $stored transitions, fewer than the $held it held of the $acked_total acknowledged"
 checkpoint=$(grep -o 'checkpoint written at [0-9]*' "$run/log.txt" | tail -n 1)

@@ -42,22 +42,16 @@ ok "killed again within 10 s of its start, actor-1 was left down: $(grep -o 'act
 
 updates() { csv_last "$run/train.csv" updates; }
 before=$(updates)
-# Transitions acknowledged to the actors, as the last status line of each actor process says (each start of one
-# begins with its random stream line): the replay had stored at least these when it was killed.
-acked() {
-  awk '/random stream/ { total += last; last = 0 } match($0, /\([0-9]+ transitions\)/) { last = substr($0, RSTART + 1) + 0 }
-       END { print total + last }' "$1"
-}
 kill -STOP "$(pgrep -f -- "es-replay .*--actor-bind tcp://127.0.0.1:$base ")"
 sleep 1.5  # a status line of each actor after the replay's last ack
-counted=$(($(acked "$run/logs/actor-0.log") + $(acked "$run/logs/actor-1.log")))
+# The replay had stored at least what it acknowledged when it was killed.
+counted=$(($(acked_transitions "$run/logs/actor-0.log") + $(acked_transitions "$run/logs/actor-1.log")))
 kill -KILL "$(pgrep -f -- "es-replay .*--actor-bind tcp://127.0.0.1:$base ")"
 [ ! -e "$run/replay.snap" ] || fail "es-replay wrote a snapshot before it was killed"
 wait_until 20 "es-launch starts es-replay again" said "starting es-replay again (restart 1 of at most 1)"
 wait_until 20 "the new es-replay restores its journal" grep -q "from the journal" "$run/logs/replay.log"
 restored=$(grep -o '[0-9]* transitions ([0-9]* inserted) in all' "$run/logs/replay.log" | head -n 1 | cut -d' ' -f1)
-# A buffer that has wrapped holds its capacity, the newest of what it acknowledged.
-held=$((counted < buffer_size ? counted : buffer_size))
+held=$(held_of "$counted")
 [ "${restored:-0}" -ge "$held" ] ||
   fail "es-replay restored ${restored:-no} transitions, fewer than the $held it held of the $counted it had acknowledged"
 wait_until 60 "the learner trains on (500 updates past $before)" updates_reach "$run/train.csv" $((before + 500))

@@ -129,6 +129,15 @@ csv_last() {
 
 csv_rows() { [ -f "$1" ] && echo $(($(wc -l <"$1") - 1)) || echo 0; }
 
+# Transitions acknowledged to an actor, summed over its starts, as the last status line of each says (each start
+# begins with its random stream line): what the replay stored of it.
+acked_transitions() {
+  awk '/random stream/ { total += last; last = 0 } match($0, /\([0-9]+ transitions\)/) { last = substr($0, RSTART + 1) + 0 }
+       END { print total + last }' "$1"
+}
+# What a buffer of the flags' --buffer-size holds of N transitions stored: the newest N, or as many as it has slots.
+held_of() { echo $(($1 < buffer_size ? $1 : buffer_size)); }
+
 # Conditions to wait for.
 rows_reach() { [ "$(csv_rows "$1")" -ge "$2" ]; }                  # FILE N: the CSV has N rows
 updates_reach() { [ "$(csv_last "$1" updates)" -ge "$2" ] 2>/dev/null; }  # TRAIN_CSV N: N updates
