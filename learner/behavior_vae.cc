@@ -23,7 +23,8 @@ BehaviorVae::BehaviorVae(int obs_dim, ActionBox box, BehaviorVaeConfig config, R
                 .output_dim = box_.dim(),
                 .output_activation = nn::Activation::kTanh}),
       encoder_opt_(encoder_.num_params(), {.lr = config.lr}),
-      decoder_opt_(decoder_.num_params(), {.lr = config.lr}) {
+      decoder_opt_(decoder_.num_params(), {.lr = config.lr}),
+      pool_(pool) {
   encoder_.init_default(init_rng);
   decoder_.init_default(init_rng);
   encoder_.set_thread_pool(pool);
@@ -69,9 +70,9 @@ float BehaviorVae::train_step_with_noise(const Eigen::Ref<const Matrix>& obs, co
   grad_encoder_out_.topRows(latent_) = grad_z.array() + mean_.array() / n;
   grad_encoder_out_.bottomRows(latent_) =
       (grad_z.array() * std_.array() * noise.array() + (std_.array().square() - 1.0f) / n) * clamped_.array();
-  decoder_opt_.step(decoder_.params(), decoder_.grads());
+  decoder_opt_.step(decoder_.params(), decoder_.grads(), pool_);
   encoder_.backward_params(grad_encoder_out_);
-  encoder_opt_.step(encoder_.params(), encoder_.grads());
+  encoder_opt_.step(encoder_.params(), encoder_.grads(), pool_);
   return recon + kl;
 }
 

@@ -46,6 +46,7 @@ class BehaviorVae {
   int obs_dim_, latent_;
   nn::Mlp encoder_, decoder_;
   nn::Adam encoder_opt_, decoder_opt_;
+  nn::ThreadPool* pool_;
   // Workspace, sized once per batch size.
   Matrix encoder_input_, decoder_input_, noise_, mean_, std_, clamped_, grad_decoder_out_, grad_encoder_out_;
   Vector grad_scale_;

@@ -138,7 +138,7 @@ UpdateStats Sac::update(const TransitionBatch& batch) {
   grad_log_prob_.setConstant(1, b, alpha / static_cast<float>(b));
   tanh_gaussian_backward(draw_, box_, grad_action_, grad_log_prob_, &grad_out_);
   actor_.backward_params(grad_out_);
-  actor_opt_.step(actor_.params(), actor_.grads());
+  actor_opt_.step(actor_.params(), actor_.grads(), &pool_);
   stats.actor_loss = alpha * draw_.log_prob.mean() - lambda * q + bc_loss;
 
   if (config_.auto_alpha) {

@@ -76,8 +76,8 @@ UpdateStats Td3::update(const TransitionBatch& batch) {
   grad_action_.array().colwise() *= grad_scale_.array();
   if (bc) stats.actor_loss += add_bc_gradient(action_, batch.action, &box_.half_range, &bc_diff_, &grad_action_);
   actor_.backward_params(grad_action_);
-  actor_opt_.step(actor_.params(), actor_.grads());
-  nn::polyak_update(actor_target_.params(), actor_.params(), config_.tau);
+  actor_opt_.step(actor_.params(), actor_.grads(), &pool_);
+  nn::polyak_update(actor_target_.params(), actor_.params(), config_.tau, &pool_);
   critics_.update_targets(config_.tau);
   return stats;
 }

@@ -29,6 +29,35 @@ EIGEN_ALWAYS_INLINE void update(const Coefficients& c, const T& g, T& m, T& v, T
                            pdiv(m, padd(pdiv(psqrt(v), pset1<T>(c.sqrt_correction2)), pset1<T>(c.eps)))));
 }
 
+// The update of elements [begin, end), in packets from begin and then one by one.
+void update_range(const Coefficients& c, float* theta, const float* g, float* m, float* v, Eigen::Index begin,
+                  Eigen::Index end) {
+  using Packet = Eigen::internal::packet_traits<float>::type;
+  constexpr Eigen::Index kSize = Eigen::internal::packet_traits<float>::size;
+  Eigen::Index i = begin;
+  for (; i + kSize <= end; i += kSize) {
+    using Eigen::internal::ploadu;
+    using Eigen::internal::pstoreu;
+    Packet pm = ploadu<Packet>(m + i), pv = ploadu<Packet>(v + i), pt = ploadu<Packet>(theta + i);
+    update(c, ploadu<Packet>(g + i), pm, pv, pt);
+    pstoreu(m + i, pm);
+    pstoreu(v + i, pv);
+    pstoreu(theta + i, pt);
+  }
+  for (; i < end; ++i) update(c, g[i], m[i], v[i], theta[i]);
+}
+
+// Calls body(range) for each part's share of [0, n) on pool, or for all of it without one.
+template <typename Body>
+void for_each_share(Eigen::Index n, ThreadPool* pool, Body&& body) {
+  if (pool == nullptr) {
+    body(Range{0, n});
+    return;
+  }
+  constexpr Eigen::Index kSize = Eigen::internal::packet_traits<float>::size;
+  pool->run([&](int part, int parts) { body(split(n, kSize, part, parts)); });
+}
+
 }  // namespace
 
 Adam::Adam(int n, AdamConfig config) : config_(config) {
@@ -37,7 +66,7 @@ Adam::Adam(int n, AdamConfig config) : config_(config) {
   v_ = Vector::Zero(n);
 }
 
-void Adam::step(Eigen::Ref<Vector> params, const Eigen::Ref<const Vector>& grads) {
+void Adam::step(Eigen::Ref<Vector> params, const Eigen::Ref<const Vector>& grads, ThreadPool* pool) {
   if (params.size() != m_.size() || grads.size() != m_.size()) {
     throw std::invalid_argument("Adam::step: expected " + std::to_string(m_.size()) +
                                 " parameters and gradients, got " + std::to_string(params.size()) + " and " +
@@ -57,29 +86,14 @@ void Adam::step(Eigen::Ref<Vector> params, const Eigen::Ref<const Vector>& grads
                        .step_size = step_size,
                        .sqrt_correction2 = sqrt_correction2,
                        .eps = config_.eps};
-  // A parameter whose gradient stays zero (a dead ReLU's weights) has m decay by β1 a step into subnormals, where
-  // each operation on it costs an assist on Intel cores (18 % of es-train's time there). Flushed, m is 0 below
-  // FLT_MIN, and θ moves the same: step_size · m / (sqrt(v) + eps) would be far below θ's last bit.
-  const ScopedFlushDenormals flush;
   // One pass over the four arrays: the update is bound by their memory traffic.
-  using Packet = Eigen::internal::packet_traits<float>::type;
-  constexpr Eigen::Index kSize = Eigen::internal::packet_traits<float>::size;
-  float* theta = params.data();
-  const float* g = grads.data();
-  float* m = m_.data();
-  float* v = v_.data();
-  const Eigen::Index n = m_.size();
-  Eigen::Index i = 0;
-  for (; i + kSize <= n; i += kSize) {
-    using Eigen::internal::ploadu;
-    using Eigen::internal::pstoreu;
-    Packet pm = ploadu<Packet>(m + i), pv = ploadu<Packet>(v + i), pt = ploadu<Packet>(theta + i);
-    update(c, ploadu<Packet>(g + i), pm, pv, pt);
-    pstoreu(m + i, pm);
-    pstoreu(v + i, pv);
-    pstoreu(theta + i, pt);
-  }
-  for (; i < n; ++i) update(c, g[i], m[i], v[i], theta[i]);
+  for_each_share(m_.size(), pool, [&](Range r) {
+    // A parameter whose gradient stays zero (a dead ReLU's weights) has m decay by β1 a step into subnormals,
+    // where each operation on it costs an assist on Intel cores (18 % of es-train's time there). Flushed, m is 0
+    // below FLT_MIN, and θ moves the same: step_size · m / (sqrt(v) + eps) would be far below θ's last bit.
+    const ScopedFlushDenormals flush;  // on each thread: the mode is per thread
+    update_range(c, params.data(), grads.data(), m_.data(), v_.data(), r.begin, r.end);
+  });
 }
 
 void Adam::save(std::ostream& os) const {
@@ -117,12 +131,15 @@ void Adam::load(std::istream& is) {
   steps_ = steps;
 }
 
-void polyak_update(Eigen::Ref<Vector> target, const Eigen::Ref<const Vector>& source, float tau) {
+void polyak_update(Eigen::Ref<Vector> target, const Eigen::Ref<const Vector>& source, float tau, ThreadPool* pool) {
   if (target.size() != source.size()) {
     throw std::invalid_argument("polyak_update: target has " + std::to_string(target.size()) +
                                 " entries, source has " + std::to_string(source.size()));
   }
-  target.array() = (1.0f - tau) * target.array() + tau * source.array();
+  for_each_share(target.size(), pool, [&](Range r) {
+    target.segment(r.begin, r.size()).array() =
+        (1.0f - tau) * target.segment(r.begin, r.size()).array() + tau * source.segment(r.begin, r.size()).array();
+  });
 }
 
 }  // namespace es::nn

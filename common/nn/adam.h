@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 
+#include "common/nn/thread_pool.h"
 #include "common/nn/types.h"
 
 namespace es::nn {
@@ -25,8 +26,9 @@ class Adam {
  public:
   explicit Adam(int n, AdamConfig config = {});
 
-  // One update from the gradients in grads; allocates nothing. Both sizes must be n.
-  void step(Eigen::Ref<Vector> params, const Eigen::Ref<const Vector>& grads);
+  // One update from the gradients in grads; allocates nothing. Both sizes must be n. On a pool (nullptr: the
+  // caller's thread alone) the parts take whole packets of parameters each: the same bits on any number of threads.
+  void step(Eigen::Ref<Vector> params, const Eigen::Ref<const Vector>& grads, ThreadPool* pool = nullptr);
 
   int size() const { return static_cast<int>(m_.size()); }
   int64_t steps() const { return steps_; }
@@ -49,7 +51,8 @@ class Adam {
   int64_t steps_ = 0;
 };
 
-// target ← (1 − τ)·target + τ·source, element-wise. Sizes must match.
-void polyak_update(Eigen::Ref<Vector> target, const Eigen::Ref<const Vector>& source, float tau);
+// target ← (1 − τ)·target + τ·source, element-wise, shared over `pool` as Adam::step is. Sizes must match.
+void polyak_update(Eigen::Ref<Vector> target, const Eigen::Ref<const Vector>& source, float tau,
+                   ThreadPool* pool = nullptr);
 
 }  // namespace es::nn

@@ -201,7 +201,9 @@ TEST(Trainer, RefusesToOverwriteAnExistingRun) {
 
 // A copy of the models with one friction changed: Hopper-v2 still, stepping differently.
 std::filesystem::path slippery_models(const std::filesystem::path& dir) {
-  std::filesystem::copy(std::getenv("ES_MODEL_DIR"), dir);
+  const char* models = std::getenv("ES_MODEL_DIR");  // ctest sets it
+  if (models == nullptr) throw std::runtime_error("ES_MODEL_DIR is not set: run this test through ctest");
+  std::filesystem::copy(models, dir);
   std::ifstream in(dir / "hopper.xml");
   std::string xml{std::istreambuf_iterator<char>(in), {}};
   const size_t at = xml.find("friction=\"2.0\"");

@@ -125,6 +125,29 @@ TEST(Adam, FlushesASubnormalFirstMomentToZero) {
   EXPECT_NEAR(p[1], -1e-3f, 1e-8);
 }
 
+// Shared over a pool, every part updates whole packets of its own: the same bits as on one thread, and each
+// worker flushes subnormals as the caller does (the mode is per thread; a worker's own is IEEE's).
+TEST(Adam, APoolGivesTheSameBitsAndFlushesOnEveryThread) {
+  Rng rng(14);
+  const Eigen::Index n = 1000 + 7;
+  const Vector start = random_matrix(rng, n, 1).col(0);
+  for (const int threads : {2, 3}) {
+    ThreadPool pool(threads);
+    Adam alone(static_cast<int>(n)), shared(static_cast<int>(n));
+    Vector p_alone = start, p_shared = start;
+    for (int t = 0; t < 3; ++t) {
+      Vector g = random_matrix(rng, n, 1).col(0);
+      g[n - 1] = 1e-37f;  // in the last part's share
+      alone.step(p_alone, g);
+      shared.step(p_shared, g, &pool);
+      ASSERT_TRUE((p_shared.array() == p_alone.array()).all()) << threads << " threads, step " << t;
+      ASSERT_TRUE((shared.first_moment().array() == alone.first_moment().array()).all());
+      ASSERT_TRUE((shared.second_moment().array() == alone.second_moment().array()).all());
+      EXPECT_EQ(shared.first_moment()[n - 1], 0.0f) << threads << " threads";
+    }
+  }
+}
+
 TEST(Adam, RejectsWrongSizes) {
   Adam adam(4);
   Vector p(4), g(3);
@@ -210,6 +233,20 @@ TEST(PolyakUpdate, EndpointsAndFormula) {
   for (int i = 0; i < 300; ++i) EXPECT_FLOAT_EQ(t[i], (1.0f - tau) * start[i] + tau * source[i]);
   Vector short_source(299);
   EXPECT_THROW(polyak_update(t, short_source, tau), std::invalid_argument);
+}
+
+TEST(PolyakUpdate, APoolGivesTheSameBits) {
+  Rng rng(15);
+  const Vector source = random_matrix(rng, 1007, 1).col(0);
+  const Vector start = random_matrix(rng, 1007, 1).col(0);
+  Vector alone = start;
+  polyak_update(alone, source, 0.005f);
+  for (const int threads : {2, 3}) {
+    ThreadPool pool(threads);
+    Vector shared = start;
+    polyak_update(shared, source, 0.005f, &pool);
+    EXPECT_TRUE((shared.array() == alone.array()).all()) << threads << " threads";
+  }
 }
 
 TEST(PolyakUpdate, AcceptsMlpStyleMaps) {
