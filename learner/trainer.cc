@@ -30,12 +30,13 @@ TrainConfig single_process(TrainConfig config) {
 
 }  // namespace
 
-// The learner's current actor as a PolicySource; its version is the update count + 1 (1 = initial weights).
+// The learner's current actor as a PolicySource; its version is the count of actor steps + 1 (1 = initial
+// weights), so that the actor copies the weights only when they have changed.
 class Trainer::AgentPolicySource final : public PolicySource {
  public:
   explicit AgentPolicySource(const Agent& agent) : agent_(agent) {}
   std::optional<uint64_t> latest(uint64_t have_version, std::vector<float>* params) override {
-    const auto version = static_cast<uint64_t>(agent_.updates()) + 1;
+    const auto version = static_cast<uint64_t>(agent_.policy_updates()) + 1;
     if (version <= have_version) return std::nullopt;
     const auto p = finite_policy_params(agent_);
     params->assign(p.data(), p.data() + p.size());

@@ -193,7 +193,11 @@ TEST(Sac, RedqConfigurationLearnsWithSubsetTargetsAndDelayedActor) {
   const Vector p0 = agent.policy_params();
   agent.update(contextual_bandit(data, 64));
   EXPECT_EQ(Vector(agent.policy_params()), p0) << "actor moved before its delay";
-  for (int i = 1; i < 5000; ++i) agent.update(contextual_bandit(data, 128));
+  EXPECT_EQ(agent.policy_updates(), 0);
+  for (int i = 1; i < 5; ++i) agent.update(contextual_bandit(data, 64));
+  EXPECT_EQ(agent.policy_updates(), 1);
+  EXPECT_NE(Vector(agent.policy_params()), p0) << "actor did not move at its delay";
+  for (int i = 5; i < 5000; ++i) agent.update(contextual_bandit(data, 128));
   EXPECT_LT(policy_error(agent), 0.15);
 }
 

@@ -55,6 +55,22 @@ TEST(Td3, PolicyDelayUpdatesTheActorEveryOtherStep) {
   EXPECT_NE(Vector(agent.policy_params()), p0);
 }
 
+// es-train's actor copies the weights only when policy_updates() moves: it must move exactly when they do.
+TEST(Td3, PolicyUpdatesCountExactlyTheStepsThatMoveTheActor) {
+  Rng data_rng(4);
+  Td3 agent(2, unit_box(1), small_config(2, 0.0f), 1);
+  Vector before = agent.policy_params();
+  EXPECT_EQ(agent.policy_updates(), 0);
+  for (int i = 1; i <= 6; ++i) {
+    const int64_t counted = agent.policy_updates();
+    agent.update(contextual_bandit(data_rng, 32));
+    const bool moved = Vector(agent.policy_params()) != before;
+    EXPECT_EQ(agent.policy_updates() != counted, moved) << "update " << i;
+    EXPECT_EQ(agent.policy_updates(), i / 2) << "update " << i;
+    before = agent.policy_params();
+  }
+}
+
 TEST(Td3, ReportsEnsembleDisagreementOfTheTargetCritics) {
   Rng data_rng(5);
   Td3 agent(2, unit_box(1), small_config(4, 0.2f), 2);
