@@ -308,6 +308,72 @@ void run_columns(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matri
   }
 }
 
+// Products of at most kDotMaxRows rows (an output layer) as dot products of the rows of op(A) with the columns of
+// B, both contiguous, kRows × kDotCols packet-wide chains over p at a time: with so few rows, the tiles' packets
+// would be mostly empty lanes. Element (i, j) is the reduction across the packet of its chain over the first
+// k − k mod packet terms, then the last ones added one by one: the same arithmetic in any batch and any share of
+// the columns. Row i of op(A) is at a + i * a_row; dots[t][r] receives element (i0 + r, j0 + t).
+constexpr int kDotRows = 4;
+constexpr int kDotCols = 4;
+constexpr Index kDotMaxRows = 8;
+constexpr Index kDotColumn = (kDotMaxRows + kPacketSize - 1) / kPacketSize * kPacketSize;  // whole packets
+
+template <int kRows>
+EIGEN_ALWAYS_INLINE void dot_block(const float* a, Index a_row, const float* const* col, Index k, Index nc,
+                                   float (*dots)[kDotColumn], Index i0) {
+  using namespace Eigen::internal;
+  const Index body = k / kPacketSize * kPacketSize;
+  const float* row[kRows];
+  for (int r = 0; r < kRows; ++r) row[r] = a + (i0 + r) * a_row;
+  Packet acc[kRows][kDotCols];
+  for (auto& rows : acc)
+    for (Packet& x : rows) x = pset1<Packet>(0.0f);
+  for (Index p = 0; p < body; p += kPacketSize) {
+    Packet bv[kDotCols];
+    for (int t = 0; t < kDotCols; ++t) bv[t] = ploadu<Packet>(col[t] + p);
+    for (int r = 0; r < kRows; ++r) {
+      const Packet av = ploadu<Packet>(row[r] + p);
+      for (int t = 0; t < kDotCols; ++t) acc[r][t] = pmadd(av, bv[t], acc[r][t]);
+    }
+  }
+  for (int r = 0; r < kRows; ++r)
+    for (Index t = 0; t < nc; ++t) {
+      float dot = predux(acc[r][t]);
+      for (Index p = body; p < k; ++p) dot = std::fma(row[r][p], col[t][p], dot);
+      dots[t][i0 + r] = dot;
+    }
+}
+
+template <Kind kKind>
+void dot_columns(const Epilogue& ep, const float* a, Index a_row, const float* b, Index ldb, Index m, Index k, float* c,
+                 Index ldc, Range cols) {
+  for (Index j0 = cols.begin; j0 < cols.end; j0 += kDotCols) {
+    const Index nc = std::min<Index>(kDotCols, cols.end - j0);
+    // A block's missing columns repeat its last one, so that every load stays inside B.
+    const float* col[kDotCols];
+    for (int t = 0; t < kDotCols; ++t) col[t] = b + (j0 + std::min<Index>(t, nc - 1)) * ldb;
+    alignas(EIGEN_MAX_ALIGN_BYTES) float dots[kDotCols][kDotColumn] = {};
+    Index i0 = 0;
+    for (; i0 + kDotRows <= m; i0 += kDotRows) dot_block<kDotRows>(a, a_row, col, k, nc, dots, i0);
+    switch (m - i0) {
+      case 3:
+        dot_block<3>(a, a_row, col, k, nc, dots, i0);
+        break;
+      case 2:
+        dot_block<2>(a, a_row, col, k, nc, dots, i0);
+        break;
+      case 1:
+        dot_block<1>(a, a_row, col, k, nc, dots, i0);
+        break;
+      default:
+        break;
+    }
+    for (Index t = 0; t < nc; ++t)
+      for (Index i = 0; i < m; i += kPacketSize)
+        store<kKind>(ep, Eigen::internal::pload<Packet>(dots[t] + i), c + i + (j0 + t) * ldc, i, j0 + t, m - i);
+  }
+}
+
 // Lends caller-owned packing buffers and precomputed blocking sizes to Eigen's kernel.
 class BorrowedBlocking : public Eigen::internal::level3_blocking<float, float> {
  public:
@@ -334,14 +400,16 @@ Gemm::Gemm(Op op, Index m, Index n, Index k) : op_(op), m_(m), n_(n), k_(k) {
   if (m < 0 || n < 0 || k < 0) throw std::invalid_argument("Gemm: negative dimension");
   // From three columns on, the tiles (4 or 2 wide at a block's edge) read A once for all of them; one or two
   // columns take the vector path below, or Eigen's matrix-vector one.
-  blocked_ = m >= kBlockedMinRows && n >= kTileCols / 2;
+  // A few rows (an actor's output layer) take the dot products where op(A)'s rows read contiguously, whatever the
+  // number of columns; a weight gradient's (A·Bᵀ: B's rows are strided) take the tiles. One row (a critic's
+  // output layer) is Eigen's matrix-vector product: 1.4x faster than the dot products there.
+  dot_ = m >= 2 && m <= kDotMaxRows && n >= 1 && op != Op::kNT;
+  blocked_ = (m > kDotMaxRows || (op == Op::kNT && m >= 2)) && n >= kTileCols / 2;
   // One or two columns (acting, for one env or two) column by column on a taller register panel, in the blocked
-  // kernel's arithmetic. Fewer rows than the blocked kernel takes (an actor's output layer) only where a partial
-  // packet loads masked: copied through a buffer one column at a time, they would be slower than Eigen's GEMV.
-  vector_ = op == Op::kNN && n >= 1 && n < kTileCols / 2 &&
-            m >= (kMaskedLoads<detail::NarrowPacket> ? 1 : kBlockedMinRows);
+  // kernel's arithmetic.
+  vector_ = op == Op::kNN && n >= 1 && n < kTileCols / 2 && m > kDotMaxRows;
   // Otherwise the same dispatch as Eigen's: tiny products go coefficient-wise and vector-shaped ones to GEMV.
-  packed_ = !blocked_ && !vector_ && m > 0 && n > 0 && k > 0 && m != 1 && n != 1 &&
+  packed_ = !dot_ && !blocked_ && !vector_ && m > 0 && n > 0 && k > 0 && m != 1 && n != 1 &&
             m + n + k >= EIGEN_GEMM_TO_COEFFBASED_THRESHOLD;
   if (!packed_) return;
   kc_ = k;
@@ -353,6 +421,7 @@ Gemm::Gemm(Op op, Index m, Index n, Index k) : op_(op), m_(m), n_(n), k_(k) {
 }
 
 Index Gemm::workspace_size() const {
+  if (dot_) return op_ == Op::kNN ? padded(m_ * k_) : 0;  // A's rows, packed contiguous
   if (blocked_) return (op_ == Op::kTN ? (m_ + kPacketSize - 1) / kPacketSize * kPacketSize : kPanelRows) * k_;
   return packed_ ? padded(lhs_block_) + rhs_block_ : 0;
 }
@@ -375,6 +444,10 @@ void Gemm::run(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>
 #endif
   if (vector_) {
     if (part == 0) run_vector(a, b, c, ep);  // at depth 0 the chains are empty: the epilogue of zero
+    return;
+  }
+  if (dot_) {
+    run_dots(a, b, c, ep, workspace, split(n_, kDotCols, part, parts));
     return;
   }
   if (!blocked_) {
@@ -412,6 +485,37 @@ void Gemm::run_vector(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const 
     run_columns<Packet>(a, b, c, ep);
   } else {
     run_columns<detail::NarrowPacket>(a, b, c, ep);
+  }
+}
+
+void Gemm::run_dots(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
+                    const Epilogue& ep, float* workspace, Range cols) const {
+  if (cols.size() == 0) return;
+  // Aᵀ's rows are A's columns, in place; A's own rows are packed, k floats each.
+  const float* rows = a.data();
+  Index row_stride = a.outerStride();
+  if (op_ == Op::kNN) {
+    for (Index i = 0; i < m_; ++i)
+      for (Index p = 0; p < k_; ++p) workspace[i * k_ + p] = a(i, p);
+    rows = workspace;
+    row_stride = k_;
+  }
+  const auto run = [&]<Kind kKind>() {
+    dot_columns<kKind>(ep, rows, row_stride, b.data(), b.outerStride(), m_, k_, c.data(), c.outerStride(), cols);
+  };
+  switch (ep.kind) {
+    case Kind::kAccumulate:
+      run.template operator()<Kind::kAccumulate>();
+      break;
+    case Kind::kAssign:
+      run.template operator()<Kind::kAssign>();
+      break;
+    case Kind::kBiasActivation:
+      run.template operator()<Kind::kBiasActivation>();
+      break;
+    case Kind::kActivationGrad:
+      run.template operator()<Kind::kActivationGrad>();
+      break;
   }
 }
 

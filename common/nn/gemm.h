@@ -2,19 +2,22 @@
 // Matrix products for the MLP's hot loop, C (m × n) ← op(A) · op(B) with a fused element-wise tail, float32 and
 // column-major, that never touch the heap once planned.
 //
-// Products with at least kBlockedMinRows rows run on our own register-tiled kernel, written with Eigen's packet
-// primitives (AVX-512 here; AVX, SSE or NEON where that is what the build targets). It computes every element of
-// C as one chain of multiply-adds in k order, the same in every tile, and splits work between threads by columns,
-// or by whole packets of rows: so the bits of a result never depend on how many threads shared it. A one- or
-// two-column product (an actor acting for one env or two) runs the same chains on a taller register panel of
-// packets at most 256 bits wide (packet_ops.h's NarrowPacket, so that acting slows no physics after it), so its
-// bits are those of that column in any batch; output layers narrower than kBlockedMinRows too, where the packet
-// loads masked. Smaller products go to Eigen's kernels, driven with caller-owned packing buffers (Eigen's own GEMM
-// mallocs them on every call past EIGEN_STACK_ALLOCATION_LIMIT), on one thread.
+// Products of more than 8 rows run on our own register-tiled kernel, written with Eigen's packet primitives
+// (AVX-512 here; AVX, SSE or NEON where that is what the build targets). It computes every element of C as one
+// chain of multiply-adds in k order, the same in every tile, and splits work between threads by columns, or by
+// whole packets of rows: so the bits of a result never depend on how many threads shared it. A one- or two-column
+// product (an actor acting for one env or two) runs the same chains on a taller register panel of packets at most
+// 256 bits wide (packet_ops.h's NarrowPacket, so that acting slows no physics after it), so its bits are those of
+// that column in any batch. An actor's output layer, of 2 to 8 rows, is dot products of A's rows with B's columns
+// at any batch, split by columns: the same bits for one column as in a batch, too. A weight gradient of so few rows
+// takes the tiles. Smaller products (one row: a critic's output layer) go to Eigen's kernels, driven with
+// caller-owned packing buffers (Eigen's own GEMM mallocs them on every call past EIGEN_STACK_ALLOCATION_LIMIT), on
+// one thread.
 
 #include <Eigen/Core>
 
 #include "common/nn/activation.h"
+#include "common/nn/thread_pool.h"
 #include "common/nn/types.h"
 
 namespace es::nn {
@@ -48,7 +51,6 @@ class Gemm {
  public:
   // Which operand, if either, enters the product transposed.
   enum class Op { kNN, kNT, kTN };
-  static constexpr Eigen::Index kBlockedMinRows = 16;
 
   Gemm() = default;
   // k is the depth: the columns of op(A), the rows of op(B).
@@ -58,7 +60,7 @@ class Gemm {
   // data of any Vector is.
   Eigen::Index workspace_size() const;
   // Whether run() can share the rows between several parts; otherwise part 0 computes them all.
-  bool splits() const { return blocked_; }
+  bool splits() const { return blocked_ || dot_; }
 
   // c += op(a) · op(b) on the calling thread; the shapes must be those given to the constructor.
   void accumulate(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
@@ -75,6 +77,9 @@ class Gemm {
   static Eigen::Index padded(Eigen::Index floats) { return (floats + 15) / 16 * 16; }
   void run_vector(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
                   const Epilogue& ep) const;
+  // The columns `cols` of C by the dot products; workspace holds A's rows for an NN product.
+  void run_dots(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
+                const Epilogue& ep, float* workspace, Range cols) const;
   void run_eigen(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
                  const Epilogue& ep, float* workspace) const;
 
@@ -84,6 +89,7 @@ class Gemm {
   // or coefficient-wise path, which allocates nothing anyway, not.
   bool blocked_ = false;
   bool vector_ = false;  // a one- or two-column NN product: our kernel's arithmetic on a taller register panel
+  bool dot_ = false;     // fewer rows than a tile's packet panel, as dot products (run_dots)
   bool packed_ = false;
   Eigen::Index mc_ = 0, nc_ = 0, kc_ = 0;
   Eigen::Index lhs_block_ = 0, rhs_block_ = 0;

@@ -104,8 +104,8 @@ TEST(Gemm, EpiloguesFuseTheLayerTails) {
 // training with any number of threads identical.
 TEST(Gemm, PartsCoverTheProductAndGiveTheSameBits) {
   Rng rng(21);
-  const Shape shapes[] = {{256, 256, 256}, {256, 256, 14}, {256, 14, 256}, {17, 256, 256},
-                          {49, 5, 17},     {301, 257, 70}, {3, 256, 256},  {256, 256, 1}};
+  const Shape shapes[] = {{256, 256, 256}, {256, 256, 14}, {256, 14, 256}, {17, 256, 256}, {49, 5, 17},
+                          {301, 257, 70},  {3, 256, 256},  {256, 256, 1},  {1, 256, 256},  {14, 256, 37}};
   for (Gemm::Op op : {Gemm::Op::kNN, Gemm::Op::kNT, Gemm::Op::kTN}) {
     for (const Shape& s : shapes) {
       const Product p = random_product(rng, op, s);
@@ -128,11 +128,12 @@ TEST(Gemm, PartsCoverTheProductAndGiveTheSameBits) {
 // A batch of one or two (an actor acting) runs the vector kernel, on narrower packets where the CPU's are 512 bits
 // wide, and one of three or four the blocked kernel's narrow tiles; each gets the bits the blocked kernel gives
 // those columns in a larger batch: so an action never depends on how many observations were evaluated with it.
-// Every activation's forward tail is covered: ELU's differs between widths.
+// An actor's output layer, narrower than a packet, takes the dot products at any batch, with the same guarantee. Every
+// activation's forward tail is covered: ELU's differs between widths.
 TEST(Gemm, UpToFourColumnsGetTheBitsOfTheSameColumnsInABatch) {
   Rng rng(22);
-  for (const Eigen::Index m : {16, 17, 40, 64, 256, 300}) {
-    for (const Eigen::Index k : {1, 11, 256}) {
+  for (const Eigen::Index m : {2, 3, 6, 8, 9, 15, 16, 17, 40, 64, 256, 300}) {
+    for (const Eigen::Index k : {1, 11, 256, 263}) {
       const Matrix a = random_matrix(rng, m, k), b = random_matrix(rng, k, 9);
       const Vector bias = random_matrix(rng, m, 1);
       const Matrix post = random_matrix(rng, m, 9, -0.9, 0.9);
@@ -164,10 +165,13 @@ TEST(Gemm, UpToFourColumnsGetTheBitsOfTheSameColumnsInABatch) {
   }
 }
 
-TEST(Gemm, SmallProductsNeedNoWorkspace) {
-  EXPECT_EQ(Gemm(Gemm::Op::kNN, 1, 256, 256).workspace_size(), 0);
-  EXPECT_EQ(Gemm(Gemm::Op::kNN, 256, 1, 256).workspace_size(), 0);
-  EXPECT_EQ(Gemm(Gemm::Op::kNN, 4, 5, 6).workspace_size(), 0);
+// Scratch is what a path packs: the tiles a row panel, the dot products A's rows, the rest nothing.
+TEST(Gemm, WorkspaceIsWhatThePathPacks) {
+  EXPECT_EQ(Gemm(Gemm::Op::kNN, 256, 1, 256).workspace_size(), 0);  // the vector path reads A in place
+  EXPECT_EQ(Gemm(Gemm::Op::kTN, 3, 256, 256).workspace_size(), 0);  // Aᵀ's rows are A's columns
+  EXPECT_GE(Gemm(Gemm::Op::kNN, 3, 256, 256).workspace_size(), 3 * 256);
+  EXPECT_EQ(Gemm(Gemm::Op::kNT, 1, 256, 256).workspace_size(), 0);  // Eigen's matrix-vector product
+  EXPECT_EQ(Gemm(Gemm::Op::kNT, 3, 2, 5).workspace_size(), 0);      // Eigen's coefficient-wise one
   EXPECT_GT(Gemm(Gemm::Op::kNN, 256, 256, 256).workspace_size(), 0);
 }
 
