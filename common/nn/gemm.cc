@@ -33,6 +33,25 @@ constexpr int kSize = Eigen::internal::unpacket_traits<P>::size;
 template <typename P>
 constexpr bool kMaskedLoads = Eigen::internal::unpacket_traits<P>::masked_load_available;
 
+// Calls f.template operator()<kind>(): the kernels take the epilogue's kind as a template argument.
+template <typename F>
+EIGEN_ALWAYS_INLINE void with_kind(Kind kind, F&& f) {
+  switch (kind) {
+    case Kind::kAccumulate:
+      f.template operator()<Kind::kAccumulate>();
+      break;
+    case Kind::kAssign:
+      f.template operator()<Kind::kAssign>();
+      break;
+    case Kind::kBiasActivation:
+      f.template operator()<Kind::kBiasActivation>();
+      break;
+    case Kind::kActivationGrad:
+      f.template operator()<Kind::kActivationGrad>();
+      break;
+  }
+}
+
 // The element-wise tail for one packet of rows of C; aux points at the packet's bias, post or old C entries.
 template <Kind kKind, typename P>
 EIGEN_ALWAYS_INLINE P finish(const Epilogue& ep, const P& acc, const float* aux) {
@@ -295,16 +314,7 @@ void run_columns(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matri
     const float* ad = a.data();
     const float* bd = b.data() + j * b.outerStride();
     float* cd = c.data() + j * c.outerStride();
-    switch (ep.kind) {
-      case Kind::kAccumulate: vector_product<P, Kind::kAccumulate>(column, ad, a.outerStride(), bd, m, k, cd); break;
-      case Kind::kAssign: vector_product<P, Kind::kAssign>(column, ad, a.outerStride(), bd, m, k, cd); break;
-      case Kind::kBiasActivation:
-        vector_product<P, Kind::kBiasActivation>(column, ad, a.outerStride(), bd, m, k, cd);
-        break;
-      case Kind::kActivationGrad:
-        vector_product<P, Kind::kActivationGrad>(column, ad, a.outerStride(), bd, m, k, cd);
-        break;
-    }
+    with_kind(ep.kind, [&]<Kind kKind>() { vector_product<P, kKind>(column, ad, a.outerStride(), bd, m, k, cd); });
   }
 }
 
@@ -312,7 +322,7 @@ void run_columns(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matri
 // B, both contiguous, kRows × kDotCols packet-wide chains over p at a time: with so few rows, the tiles' packets
 // would be mostly empty lanes. Element (i, j) is the reduction across the packet of its chain over the first
 // k − k mod packet terms, then the last ones added one by one: the same arithmetic in any batch and any share of
-// the columns. Row i of op(A) is at a + i * a_row; dots[t][r] receives element (i0 + r, j0 + t).
+// the columns. Row i of op(A) is at a + i * a_row; dots[t][i] receives element (i, j0 + t) of C.
 constexpr int kDotRows = 4;
 constexpr int kDotCols = 4;
 constexpr Index kDotMaxRows = 8;
@@ -398,12 +408,12 @@ void packed_product(Index m, Index n, Index k, const float* a, Index lda, const 
 
 Gemm::Gemm(Op op, Index m, Index n, Index k) : op_(op), m_(m), n_(n), k_(k) {
   if (m < 0 || n < 0 || k < 0) throw std::invalid_argument("Gemm: negative dimension");
+  // Two to eight rows (an actor's output layer) take the dot products wherever op(A)'s rows read contiguously,
+  // whatever the number of columns; a weight gradient's (A·Bᵀ: B's rows are strided) take the tiles. One row (a
+  // critic's output layer) is Eigen's matrix-vector product: 1.4x faster than the dot products there.
+  dot_ = m >= 2 && m <= kDotMaxRows && n >= 1 && op != Op::kNT;
   // From three columns on, the tiles (4 or 2 wide at a block's edge) read A once for all of them; one or two
   // columns take the vector path below, or Eigen's matrix-vector one.
-  // A few rows (an actor's output layer) take the dot products where op(A)'s rows read contiguously, whatever the
-  // number of columns; a weight gradient's (A·Bᵀ: B's rows are strided) take the tiles. One row (a critic's
-  // output layer) is Eigen's matrix-vector product: 1.4x faster than the dot products there.
-  dot_ = m >= 2 && m <= kDotMaxRows && n >= 1 && op != Op::kNT;
   blocked_ = (m > kDotMaxRows || (op == Op::kNT && m >= 2)) && n >= kTileCols / 2;
   // One or two columns (acting, for one env or two) column by column on a taller register panel, in the blocked
   // kernel's arithmetic.
@@ -470,12 +480,7 @@ void Gemm::run(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>
                    .b_col = tb ? 1 : b.outerStride()};
   float* const cd = c.data();
   const Index ldc = c.outerStride();
-  switch (ep.kind) {
-    case Kind::kAccumulate: blocked<Kind::kAccumulate>(ep, o, rows, cols, k_, cd, ldc, workspace); break;
-    case Kind::kAssign: blocked<Kind::kAssign>(ep, o, rows, cols, k_, cd, ldc, workspace); break;
-    case Kind::kBiasActivation: blocked<Kind::kBiasActivation>(ep, o, rows, cols, k_, cd, ldc, workspace); break;
-    case Kind::kActivationGrad: blocked<Kind::kActivationGrad>(ep, o, rows, cols, k_, cd, ldc, workspace); break;
-  }
+  with_kind(ep.kind, [&]<Kind kKind>() { blocked<kKind>(ep, o, rows, cols, k_, cd, ldc, workspace); });
 }
 
 void Gemm::run_vector(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
@@ -500,23 +505,9 @@ void Gemm::run_dots(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Ma
     rows = workspace;
     row_stride = k_;
   }
-  const auto run = [&]<Kind kKind>() {
+  with_kind(ep.kind, [&]<Kind kKind>() {
     dot_columns<kKind>(ep, rows, row_stride, b.data(), b.outerStride(), m_, k_, c.data(), c.outerStride(), cols);
-  };
-  switch (ep.kind) {
-    case Kind::kAccumulate:
-      run.template operator()<Kind::kAccumulate>();
-      break;
-    case Kind::kAssign:
-      run.template operator()<Kind::kAssign>();
-      break;
-    case Kind::kBiasActivation:
-      run.template operator()<Kind::kBiasActivation>();
-      break;
-    case Kind::kActivationGrad:
-      run.template operator()<Kind::kActivationGrad>();
-      break;
-  }
+  });
 }
 
 void Gemm::run_eigen(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
