@@ -54,9 +54,10 @@ class Policy {
   // An exploratory draw from a tanh-Gaussian head; a deterministic head returns act() (its noise is the actor's).
   void sample(std::span<const double> obs, Rng& rng, std::span<double> action) { sample(obs, 1, rng, action); }
   // The same for n observations at once (obs: n × obs_dim values, one observation after another; action: n ×
-  // act_dim), in one batched forward pass. Each action is what act() gives its observation alone up to float
-  // rounding (a layer narrower than a packet takes another kernel at another batch size); sample() draws
-  // observation by observation, as n single calls would.
+  // act_dim), in one batched forward pass. Each action is bit for bit what act() gives its observation alone
+  // (es::nn::Gemm computes a column the same at any batch), but for a one-dimensional action, up to float
+  // rounding (its output layer takes Eigen's matrix-vector kernel); sample() draws observation by observation, as
+  // n single calls would.
   void act(std::span<const double> obs, int n, std::span<double> action);
   void sample(std::span<const double> obs, int n, Rng& rng, std::span<double> action);
 

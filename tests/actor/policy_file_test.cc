@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <unistd.h>
@@ -13,10 +14,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
-Policy random_policy(int obs_dim, int act_dim, bool gaussian, uint64_t seed) {
+Policy random_policy(int obs_dim, int act_dim, bool gaussian, uint64_t seed, std::vector<int> hidden = {}) {
   const std::vector<double> lo(act_dim, -0.4), hi(act_dim, 0.8);
-  Policy p(gaussian ? gaussian_policy_spec(obs_dim, act_dim, {8, 8}) : deterministic_policy_spec(obs_dim, act_dim, {8}),
-           ActionBox(lo, hi));
+  if (hidden.empty()) hidden = gaussian ? std::vector<int>{8, 8} : std::vector<int>{8};
+  const nn::MlpSpec spec =
+      gaussian ? gaussian_policy_spec(obs_dim, act_dim, hidden) : deterministic_policy_spec(obs_dim, act_dim, hidden);
+  Policy p(spec, ActionBox(lo, hi));
   Rng rng(seed);
   std::vector<float> params(static_cast<size_t>(p.num_params()));
   for (float& v : params) v = static_cast<float>(rng.uniform(-0.5, 0.5));
@@ -39,6 +42,27 @@ TEST(Policy, NormalizedInputsAreWhatTheNetworkSees) {
   normalized.normalize_inputs(mean, scale);
   EXPECT_EQ(act(normalized, {3.0, -1.0, 0.5}), act(plain, {1.0, 4.0, 0.0}));
   EXPECT_THROW(normalized.normalize_inputs(Vector::Zero(2), Vector::Ones(2)), std::invalid_argument);
+}
+
+// An actor acting for n envs at once takes each action bit for bit as for its observation alone, for the output
+// widths of the tasks (Hopper 3, HalfCheetah 6, Ant 8, Humanoid 17; a Gaussian head's mean and log-std twice that).
+TEST(Policy, ABatchOfObservationsActsAsEachObservationAlone) {
+  for (const int act_dim : {3, 6, 8, 17}) {
+    for (const bool gaussian : {false, true}) {
+      Policy p = random_policy(11, act_dim, gaussian, 7, {64, 64});
+      Rng rng(8);
+      std::vector<double> obs(4 * 11), batch(4 * static_cast<size_t>(act_dim));
+      for (double& x : obs) x = rng.uniform(-2.0, 2.0);
+      for (const int n : {2, 3, 4}) {
+        p.act({obs.data(), 11 * static_cast<size_t>(n)}, n, {batch.data(), static_cast<size_t>(n * act_dim)});
+        for (int e = 0; e < n; ++e) {
+          const std::vector<double> alone = act(p, {obs.begin() + e * 11, obs.begin() + (e + 1) * 11});
+          EXPECT_TRUE(std::equal(alone.begin(), alone.end(), batch.begin() + e * act_dim))
+              << "act " << act_dim << (gaussian ? " gaussian" : "") << ", env " << e << " of " << n;
+        }
+      }
+    }
+  }
 }
 
 class PolicyFileTest : public ::testing::Test {
