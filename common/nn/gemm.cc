@@ -1,6 +1,7 @@
 #include "common/nn/gemm.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
 #include <stdexcept>
 
@@ -404,7 +405,21 @@ void packed_product(Index m, Index n, Index k, const float* a, Index lda, const 
                                                                           blocking, nullptr);
 }
 
+ActingPackets cpu_acting_packets() {
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+  __builtin_cpu_init();  // this runs before main, maybe before the runtime's own initializer
+  if (kPacketSize > 8 && __builtin_cpu_is("intel")) return ActingPackets::kNarrow;
+#endif
+  return ActingPackets::kFull;
+}
+
+std::atomic<ActingPackets> g_acting_packets{cpu_acting_packets()};
+
 }  // namespace
+
+ActingPackets acting_packets() { return g_acting_packets.load(std::memory_order_relaxed); }
+
+void set_acting_packets(ActingPackets packets) { g_acting_packets.store(packets, std::memory_order_relaxed); }
 
 Gemm::Gemm(Op op, Index m, Index n, Index k) : op_(op), m_(m), n_(n), k_(k) {
   if (m < 0 || n < 0 || k < 0) throw std::invalid_argument("Gemm: negative dimension");
@@ -485,11 +500,12 @@ void Gemm::run(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>
 
 void Gemm::run_vector(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
                       const Epilogue& ep) const {
-  // The narrow packet (packet_ops.h), unless the epilogue's activation would round differently on it.
-  if (ep.kind == Kind::kBiasActivation && !detail::same_bits_at_any_width(ep.activation)) {
-    run_columns<Packet>(a, b, c, ep);
-  } else {
+  // The full packet, too, where the epilogue's activation would round differently on the narrow one.
+  if (acting_packets() == ActingPackets::kNarrow &&
+      (ep.kind != Kind::kBiasActivation || detail::same_bits_at_any_width(ep.activation))) {
     run_columns<detail::NarrowPacket>(a, b, c, ep);
+  } else {
+    run_columns<Packet>(a, b, c, ep);
   }
 }
 

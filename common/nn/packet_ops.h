@@ -17,10 +17,10 @@ namespace es::nn::detail {
 using Packet = Eigen::internal::packet_traits<float>::type;
 constexpr int kPacketSize = Eigen::internal::packet_traits<float>::size;
 
-// The widest packet of at most 256 bits, which one- and two-column products (acting) run on. On Intel's AVX-512
-// cores any 512-bit arithmetic, down to one tanh packet per step, slows the scalar physics an actor runs next (a
-// Hopper step by 5 %, HalfCheetah 6 %, Ant 5 %, on a Xeon); the narrower FMAs cost a one-column forward pass
-// 0.3–0.8 µs.
+// The widest packet of at most 256 bits, which one- and two-column products (acting) run on where the CPU slows
+// after wider arithmetic (gemm.h's acting_packets): on Intel's AVX-512 cores any 512-bit arithmetic, down to one
+// tanh packet per step, slowed the scalar physics an actor runs next (a Hopper step by 5 %, HalfCheetah 6 %, Ant
+// 5 %, on a Xeon), and the narrower FMAs cost a one-column forward pass 0.3–0.8 µs.
 using NarrowPacket = std::conditional_t<(kPacketSize > 8), Eigen::internal::packet_traits<float>::half, Packet>;
 
 // Whether f(x) has the same bits on NarrowPacket as on Packet.

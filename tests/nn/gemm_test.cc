@@ -125,44 +125,49 @@ TEST(Gemm, PartsCoverTheProductAndGiveTheSameBits) {
   }
 }
 
-// A batch of one or two (an actor acting) runs the vector kernel, on narrower packets where the CPU's are 512 bits
-// wide, and one of three or four the blocked kernel's narrow tiles; each gets the bits the blocked kernel gives
-// those columns in a larger batch: so an action never depends on how many observations were evaluated with it.
-// An actor's output layer, narrower than a packet, takes the dot products at any batch, with the same guarantee. Every
-// activation's forward tail is covered: ELU's differs between widths.
+// A batch of one or two (an actor acting) runs the vector kernel, on full or narrow packets (acting_packets), and
+// one of three or four the blocked kernel's narrow tiles; each gets the bits the blocked kernel gives those columns
+// in a larger batch: so an action never depends on how many observations were evaluated with it. An actor's output
+// layer, narrower than a packet, takes the dot products at any batch, with the same guarantee. Every activation's
+// forward tail is covered: ELU's differs between widths.
 TEST(Gemm, UpToFourColumnsGetTheBitsOfTheSameColumnsInABatch) {
-  Rng rng(22);
-  for (const Eigen::Index m : {2, 3, 6, 8, 9, 15, 16, 17, 40, 64, 256, 300}) {
-    for (const Eigen::Index k : {1, 11, 256, 263}) {
-      const Matrix a = random_matrix(rng, m, k), b = random_matrix(rng, k, 9);
-      const Vector bias = random_matrix(rng, m, 1);
-      const Matrix post = random_matrix(rng, m, 9, -0.9, 0.9);
-      const Gemm batch(Gemm::Op::kNN, m, 9, k);
-      ASSERT_TRUE(batch.splits());
-      for (const Eigen::Index n : {1, 2, 3, 4}) {
-        const Gemm few(Gemm::Op::kNN, m, n, k);
-        Vector workspace(std::max(batch.workspace_size(), few.workspace_size()));
-        const Epilogue epilogues[] = {Epilogue::bias_activation(Activation::kTanh, bias.data()),
-                                      Epilogue::bias_activation(Activation::kElu, bias.data()),
-                                      Epilogue::bias_activation(Activation::kRelu, bias.data()),
-                                      Epilogue::bias_activation(Activation::kIdentity, bias.data()),
-                                      Epilogue::activation_grad(Activation::kElu, post),
-                                      Epilogue::activation_grad(Activation::kTanh, post),
-                                      Epilogue::accumulate(),
-                                      Epilogue::assign()};
-        for (const Epilogue& ep : epilogues) {
-          Matrix all = post, columns = post.middleCols(4, n);
-          batch.run(a, b, all, ep, workspace.data());
-          Epilogue ep_few = ep;  // post's columns 4…
-          if (ep.kind == Epilogue::Kind::kActivationGrad) ep_few.aux += 4 * post.outerStride();
-          few.run(a, b.middleCols(4, n), columns, ep_few, workspace.data());
-          EXPECT_TRUE((columns.array() == all.middleCols(4, n).array()).all())
-              << "m=" << m << " k=" << k << " n=" << n << " epilogue " << static_cast<int>(ep.kind) << " activation "
-              << to_string(ep.activation);
+  const ActingPackets cpu_default = acting_packets();
+  for (const ActingPackets width : {ActingPackets::kFull, ActingPackets::kNarrow}) {
+    set_acting_packets(width);
+    Rng rng(22);
+    for (const Eigen::Index m : {2, 3, 6, 8, 9, 15, 16, 17, 40, 64, 256, 300}) {
+      for (const Eigen::Index k : {1, 11, 256, 263}) {
+        const Matrix a = random_matrix(rng, m, k), b = random_matrix(rng, k, 9);
+        const Vector bias = random_matrix(rng, m, 1);
+        const Matrix post = random_matrix(rng, m, 9, -0.9, 0.9);
+        const Gemm batch(Gemm::Op::kNN, m, 9, k);
+        ASSERT_TRUE(batch.splits());
+        for (const Eigen::Index n : {1, 2, 3, 4}) {
+          const Gemm few(Gemm::Op::kNN, m, n, k);
+          Vector workspace(std::max(batch.workspace_size(), few.workspace_size()));
+          const Epilogue epilogues[] = {Epilogue::bias_activation(Activation::kTanh, bias.data()),
+                                        Epilogue::bias_activation(Activation::kElu, bias.data()),
+                                        Epilogue::bias_activation(Activation::kRelu, bias.data()),
+                                        Epilogue::bias_activation(Activation::kIdentity, bias.data()),
+                                        Epilogue::activation_grad(Activation::kElu, post),
+                                        Epilogue::activation_grad(Activation::kTanh, post),
+                                        Epilogue::accumulate(),
+                                        Epilogue::assign()};
+          for (const Epilogue& ep : epilogues) {
+            Matrix all = post, columns = post.middleCols(4, n);
+            batch.run(a, b, all, ep, workspace.data());
+            Epilogue ep_few = ep;  // post's columns 4…
+            if (ep.kind == Epilogue::Kind::kActivationGrad) ep_few.aux += 4 * post.outerStride();
+            few.run(a, b.middleCols(4, n), columns, ep_few, workspace.data());
+            EXPECT_TRUE((columns.array() == all.middleCols(4, n).array()).all())
+                << "m=" << m << " k=" << k << " n=" << n << " epilogue " << static_cast<int>(ep.kind) << " activation "
+                << to_string(ep.activation) << (width == ActingPackets::kNarrow ? ", narrow" : ", full") << " packets";
+          }
         }
       }
     }
   }
+  set_acting_packets(cpu_default);
 }
 
 // Scratch is what a path packs: the tiles a row panel, the dot products A's rows, the rest nothing.
