@@ -22,7 +22,8 @@
 // With --policy (one env), every mode runs twice in each round: acting with a freshly initialized policy, and with a
 // trained one (a run's policy.bin). The two make different physics: an untrained TD3 policy's nearly constant
 // actions hold a HalfCheetah on the ground in two contacts and fell a Hopper within 30 steps, where a trained one
-// runs; each JSON line names its "policy", "fresh" or "trained".
+// runs; each JSON line names its "policy", "fresh" or "trained". The raw modes' lines also give the physics' load
+// per mj_step (contacts, constraint rows, solver iterations), which their speeds follow.
 
 #include <mujoco/mujoco.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
@@ -126,6 +127,12 @@ class RecordingEnv final : public es::env::Env {
   std::vector<Piece> pieces_;
 };
 
+// What a physics step's cost follows, as means per mj_step: the contacts, the constraint rows (contacts, limits,
+// equalities) and the iterations of the constraint solver.
+struct PhysicsLoad {
+  double contacts = 0, constraints = 0, solver_iterations = 0;
+};
+
 // Plain MuJoCo 2.2.2 on one mjData: the model file loaded with mj_loadXML, the env's frame skip, qpos and qvel
 // copied into an observation buffer after each step.
 class RawSimulation {
@@ -161,6 +168,14 @@ class RawSimulation {
   // Steps a piece again from its start state; throws unless it ends exactly where the actor's env did. The start
   // state overwrites all that the next step reads, so the restart is the envs' own (reset_physics), not
   // mj_resetData's 3.2 MB memset, which is not physics the actor has to do.
+  // The load of the mj_steps since the last call.
+  PhysicsLoad take_load() {
+    const double n = std::max<double>(1.0, static_cast<double>(load_steps_));
+    const PhysicsLoad mean{load_.contacts / n, load_.constraints / n, load_.solver_iterations / n};
+    load_ = {};
+    load_steps_ = 0;
+    return mean;
+  }
   void replay(const Piece& piece) {
     es::env::reset_physics(model_, data_);
     set_physics_state(model_, piece.start, data_);
@@ -174,7 +189,13 @@ class RawSimulation {
 
  private:
   void advance() {
-    for (int i = 0; i < frame_skip_; ++i) mj_step(model_, data_);
+    for (int i = 0; i < frame_skip_; ++i) {
+      mj_step(model_, data_);
+      load_.contacts += data_->ncon;
+      load_.constraints += data_->nefc;
+      load_.solver_iterations += data_->solver_iter;
+    }
+    load_steps_ += frame_skip_;
     std::copy(data_->qpos, data_->qpos + model_->nq, obs_.begin());
     std::copy(data_->qvel, data_->qvel + model_->nv, obs_.begin() + model_->nq);
   }
@@ -185,6 +206,8 @@ class RawSimulation {
   es::Rng rng_{0};
   std::vector<double> obs_;
   int64_t steps_ = 0;  // into the random episode
+  PhysicsLoad load_;
+  int64_t load_steps_ = 0;
 };
 
 // Hands the actor one set of weights, version 1, so it acts with the policy (inference + noise) from step one.
@@ -338,6 +361,11 @@ int main(int argc, char** argv) {
           return es::bench::JsonLine().add("env", s.env).add("policy", s.policy).add("mode", mode).add(
               "steps_per_s", rate);
         };
+        auto with_load = [](es::bench::JsonLine json, const PhysicsLoad& load) {
+          return json.add("contacts", load.contacts)
+              .add("constraints", load.constraints)
+              .add("solver_iterations", load.solver_iterations);
+        };
         // One actor step is a round: one env step in each env.
         const double actor_steps = static_cast<double>(s.actor_n * num_envs);
         auto timed_window = [&](es::TransitionSink& to, es::ReplaySink* sending) {
@@ -356,8 +384,9 @@ int main(int argc, char** argv) {
           return es::bench::seconds_since(start);
         };
         auto raw = [&] { s.raw->random_step(s.episode_steps); };
+        s.raw->take_load();  // from the calibration's steps
         const double raw_rate = static_cast<double>(s.raw_n) / es::bench::time_loop(raw, s.raw_n);
-        line("raw", raw_rate).print();
+        with_load(line("raw", raw_rate), s.raw->take_load()).print();
         double replayed_s = 0;
         const auto window = [&](const char* mode, es::TransitionSink& to, es::ReplaySink* sending) {
           const double acting_s = timed_window(to, sending);
@@ -370,7 +399,9 @@ int main(int argc, char** argv) {
         const es::bench::JsonLine noop = window("actor_noop", sink, nullptr);
         std::optional<es::bench::JsonLine> sent;
         if (replay_sink) sent = window("actor_sent", *replay_sink, replay_sink.get());
-        line("raw_actor_trajectories", actor_steps * (replay_sink ? 2 : 1) / replayed_s).print();
+        with_load(line("raw_actor_trajectories", actor_steps * (replay_sink ? 2 : 1) / replayed_s),
+                  s.replay->take_load())
+            .print();
         noop.print();
         if (sent) sent->print();
       }

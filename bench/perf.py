@@ -64,7 +64,8 @@ LEARNER_CONFIGS = [("td3", 2), ("td3", 5), ("td3", 10), ("sac", 2)]
 ES_KS = (2, 10)
 ENVS = ["Hopper-v2", "HalfCheetah-v2", "Ant-v2", "Humanoid-v2"]
 ACTOR_ENVS = (1, 4)  # es-actor --envs: one env, and four acting in one batched forward pass
-POLICIES = ("fresh", "trained")  # bench/actor_bench's two policies: freshly initialized, and bench/policies/<env>.bin
+POLICIES = ("fresh", "trained")
+PHYSICS_LOAD = ("contacts", "constraints", "solver_iterations")  # bench/actor_bench's means per mj_step  # bench/actor_bench's two policies: freshly initialized, and bench/policies/<env>.bin
 TRAIN_START_STEPS = 25000
 
 # Issue 5's targets.
@@ -316,7 +317,10 @@ def actor(p, tmp):
                         "sent_ratio": median([l["over_raw"] for l in mine if l["mode"] == "actor_sent"]),
                         "sent_ratio_same_controls": median([l["over_same"] for l in mine
                                                             if l["mode"] == "actor_sent"]),
-                        "raw_episode_steps": next(l["steps"] for l in mine if l["mode"] == "episode_steps")})
+                        "raw_episode_steps": next(l["steps"] for l in mine if l["mode"] == "episode_steps"),
+                        # What each raw mode's speed follows, per mj_step: medians over rounds.
+                        **{f"{mode}_{load}": median([l[load] for l in mine if l["mode"] == mode])
+                           for mode in ("raw", "raw_actor_trajectories") for load in PHYSICS_LOAD}})
     return out
 
 
@@ -551,6 +555,14 @@ def report(info, profile, res):
                          check(f"actor {a['env']}, {a['envs']} env(s), {a['policy']} policy (sending included) / raw",
                                f"{100 * a['sent_ratio']:.0f} %",
                                ">=90 %", a["sent_ratio"] >= ACTOR_MIN_RATIO))
+        lines += ["  the physics' load that the raw speeds follow, per mj_step, with random controls ('raw') and the "
+                  "actor's ('same'): contacts, constraint rows (contacts, limits), constraint solver iterations",
+                  f"  {'env':<16}{'envs':>5}{'policy':>8}{'contacts raw / same':>22}{'constraints':>15}"
+                  f"{'iterations':>15}"]
+        for a in res["actor"]:
+            lines.append((f"  {a['env']:<16}{a['envs']:>5}{a['policy']:>8}" +
+                          "".join(f"{a['raw_' + load]:>{w - 8}.2f} / {a['raw_actor_trajectories_' + load]:<5.2f}"
+                                  for load, w in zip(PHYSICS_LOAD, (22, 15, 15)))).rstrip())
     if "replay" in res:
         R = res["replay"]
         lines += ["", f"Replay server over loopback TCP ({R['env']})"]
