@@ -71,7 +71,8 @@ const Matrix& Policy::forward(std::span<const double> obs, int n) {
     for (int i = 0; i < obs_dim(); ++i) {
       const float x = static_cast<float>(obs[static_cast<size_t>(j * obs_dim() + i)]);
       // Element by element rather than as an Eigen expression, whose full-width packets would bring 512-bit
-      // arithmetic back into acting (nn/packet_ops.h's NarrowPacket); the float operations are the same.
+      // arithmetic back into acting where the CPU slows after it (nn/gemm.h's acting_packets); the float operations
+      // are the same.
       obs_(i, j) = normalized ? (x - input_mean_[i]) / input_scale_[i] : x;
     }
   return net_.forward(obs_);
