@@ -8,9 +8,9 @@
 // whole packets of rows: so the bits of a result never depend on how many threads shared it. A one- or two-column
 // product (an actor acting for one env or two) runs the same chains on a taller register panel of packets at most
 // 256 bits wide where 512-bit arithmetic would slow the physics after it (acting_packets below), so its bits are
-// those of that column in any batch. An actor's output layer, of 2 to 8 rows, is dot products of A's rows with B's columns
-// at any batch, split by columns: the same bits for one column as in a batch, too. A weight gradient of so few rows
-// takes the tiles. Smaller products (one row: a critic's output layer) go to Eigen's kernels, driven with
+// those of that column in any batch. An actor's output layer, of 2 to 8 rows, is dot products of A's rows with B's
+// columns at any batch, split by columns: the same bits for one column as in a batch, too. A weight gradient of so few
+// rows takes the tiles. Smaller products (one row: a critic's output layer) go to Eigen's kernels, driven with
 // caller-owned packing buffers (Eigen's own GEMM mallocs them on every call past EIGEN_STACK_ALLOCATION_LIMIT), on
 // one thread.
 
