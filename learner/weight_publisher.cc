@@ -41,7 +41,7 @@ void WeightPublisher::publish(uint64_t version, int64_t learner_updates, std::sp
 int WeightPublisher::poll() {
   int joined = 0;
   zmq::message_t event;
-  while (socket_.recv(event, zmq::recv_flags::dontwait)) {
+  while (wire::receive_frame(socket_, &event)) {
     // A subscription is the byte 1 and a topic; 0 is an unsubscription.
     if (event.size() >= 1 && event.data<uint8_t>()[0] == 1) ++joined;
   }

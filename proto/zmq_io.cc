@@ -6,6 +6,20 @@ namespace es::wire {
 
 namespace {
 
+// libzmq fails a call with EINTR when a signal (SIGTERM: stop) interrupts it before it did anything, in any call
+// (a non-blocking one too, inside its own poll of the socket's mailbox): it is tried again, so that a signal never
+// surfaces as an exception, nor leaves half a multipart message sent or read.
+template <typename Call>
+auto retried(Call&& call) {
+  for (;;) {
+    try {
+      return call();
+    } catch (const zmq::error_t& e) {
+      if (e.num() != EINTR) throw;
+    }
+  }
+}
+
 zmq::message_t frame_of(const Envelope& envelope) {
   zmq::message_t frame(envelope.ByteSizeLong());
   envelope.SerializeWithCachedSizesToArray(frame.data<uint8_t>());
@@ -16,12 +30,15 @@ zmq::message_t frame_of(const Envelope& envelope) {
 
 std::optional<Received> receive(zmq::socket_t& socket, bool router, std::chrono::milliseconds timeout) {
   zmq::message_t frame;
-  try {
-    if (timeout.count() > 0) socket.set(zmq::sockopt::rcvtimeo, static_cast<int>(timeout.count()));
-    if (!socket.recv(frame, timeout.count() > 0 ? zmq::recv_flags::none : zmq::recv_flags::dontwait))
-      return std::nullopt;
-  } catch (const zmq::error_t& e) {
-    if (e.num() != EINTR) throw;
+  if (timeout.count() > 0) {
+    socket.set(zmq::sockopt::rcvtimeo, static_cast<int>(timeout.count()));
+    try {
+      if (!socket.recv(frame, zmq::recv_flags::none)) return std::nullopt;
+    } catch (const zmq::error_t& e) {
+      if (e.num() != EINTR) throw;
+      return std::nullopt;  // the wait ends, so that the caller sees its stop flag
+    }
+  } else if (!retried([&] { return socket.recv(frame, zmq::recv_flags::dontwait); })) {
     return std::nullopt;
   }
   Received r;
@@ -36,7 +53,7 @@ std::optional<Received> receive(zmq::socket_t& socket, bool router, std::chrono:
   // Drain every remaining part; exactly one data frame is expected.
   while (socket.get(zmq::sockopt::rcvmore)) {
     zmq::message_t part;
-    (void)socket.recv(part, zmq::recv_flags::none);
+    (void)retried([&] { return socket.recv(part, zmq::recv_flags::none); });
     ++frames;
     if (!have_payload) {
       payload = std::move(part);
@@ -53,15 +70,19 @@ std::optional<Received> receive(zmq::socket_t& socket, bool router, std::chrono:
   return r;
 }
 
+bool receive_frame(zmq::socket_t& socket, zmq::message_t* frame) {
+  return retried([&] { return socket.recv(*frame, zmq::recv_flags::dontwait); }).has_value();
+}
+
 bool send(zmq::socket_t& socket, const Envelope& envelope, zmq::send_flags flags) {
   zmq::message_t frame = frame_of(envelope);
-  return socket.send(frame, flags).has_value();
+  return retried([&] { return socket.send(frame, flags); }).has_value();
 }
 
 bool send_to(zmq::socket_t& router, const std::string& routing_id, const Envelope& envelope, zmq::send_flags flags) {
   zmq::message_t frame = frame_of(envelope);
-  if (!router.send(zmq::buffer(routing_id), flags | zmq::send_flags::sndmore)) return false;
-  return router.send(frame, flags).has_value();
+  if (!retried([&] { return router.send(zmq::buffer(routing_id), flags | zmq::send_flags::sndmore); })) return false;
+  return retried([&] { return router.send(frame, flags); }).has_value();
 }
 
 void configure(zmq::socket_t& socket, int send_hwm, int recv_hwm) {

@@ -25,6 +25,9 @@ struct Received {
 // mailbox, where zmq_poll followed by a receive would check it several times over.
 std::optional<Received> receive(zmq::socket_t& socket, bool router, std::chrono::milliseconds timeout = {});
 
+// One frame if one is waiting, whatever it holds (a socket monitor's or an XPUB's event, not an Envelope).
+bool receive_frame(zmq::socket_t& socket, zmq::message_t* frame);
+
 // Returns false when the send would block (flags dontwait) or the peer is unroutable. The Envelope is serialized
 // straight into the message ZeroMQ sends.
 bool send(zmq::socket_t& socket, const Envelope& envelope, zmq::send_flags flags = zmq::send_flags::none);

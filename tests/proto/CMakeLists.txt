@@ -1,1 +1,1 @@
-es_add_test(proto_test SOURCES wire_test.cc LIBS es_proto)
+es_add_test(proto_test SOURCES wire_test.cc zmq_io_test.cc LIBS es_proto)
