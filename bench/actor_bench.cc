@@ -165,9 +165,6 @@ class RawSimulation {
       steps_ = 0;
     }
   }
-  // Steps a piece again from its start state; throws unless it ends exactly where the actor's env did. The start
-  // state overwrites all that the next step reads, so the restart is the envs' own (reset_physics), not
-  // mj_resetData's 3.2 MB memset, which is not physics the actor has to do.
   // The load of the mj_steps since the last call.
   PhysicsLoad take_load() {
     const double n = std::max<double>(1.0, static_cast<double>(load_steps_));
@@ -176,6 +173,9 @@ class RawSimulation {
     load_steps_ = 0;
     return mean;
   }
+  // Steps a piece again from its start state; throws unless it ends exactly where the actor's env did. The start
+  // state overwrites all that the next step reads, so the restart is the envs' own (reset_physics), not
+  // mj_resetData's 3.2 MB memset, which is not physics the actor has to do.
   void replay(const Piece& piece) {
     es::env::reset_physics(model_, data_);
     set_physics_state(model_, piece.start, data_);

@@ -387,7 +387,7 @@ void dot_columns(const Epilogue& ep, const float* a, Index a_row, const float* b
 
 // to[i * k + p] = A(i, p) for the rows of a column-major A of at most kDotMaxRows rows: blocks of a narrow packet's
 // width in columns and rows go through registers, transposed, read by masked loads, which never touch the rows
-// past the last (no store writes them either); a one-column forward pass packs its output layer 2.8x faster so.
+// past the last (no store writes them either): 1.6x faster than element by element at one column.
 void pack_rows(const float* a, Index lda, Index m, Index k, float* to) {
   using namespace Eigen::internal;
   using P = detail::NarrowPacket;

@@ -49,7 +49,8 @@ struct Epilogue {
 
 // The packets a one- or two-column product runs on; both give the same bits. kNarrow (at most 256 bits) by default
 // on Intel CPUs with 512-bit packets, whose cores slow the physics after 512-bit arithmetic; kFull elsewhere: on
-// AMD's Zen cores, which run it at full clock, a 256-256 policy acts for one env in 2.1 µs instead of 3.9.
+// AMD's Zen cores, which run it at full clock, a 256-256 policy acts for one env in 2.1 µs instead of 3.9. (An output
+// layer of 2 to 8 rows runs its dot products on full packets at either setting: their bits depend on the width.)
 enum class ActingPackets { kFull, kNarrow };
 ActingPackets acting_packets();
 // For this process from now on (tests compare the two). Thread-safe.
