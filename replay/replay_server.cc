@@ -89,6 +89,11 @@ ReplayState initial_state(const ReplayServerConfig& c, spdlog::logger& log) {
         "({} inserted) in all",
         read.transitions, read.batches, has_snapshot ? "the snapshot" : "the start", read.segments, state.buffer.size(),
         state.buffer.total_added());
+  if (state.finished_by)
+    log.info(
+        "the run had finished (learner incarnation {:x}): actors are told to stop until a learner of another "
+        "incarnation says Hello",
+        *state.finished_by);
   if (!read.stopped.empty())
     log.warn(
         "the journal ends early: {}; what it held after that is lost (a torn last record is a batch never "
@@ -353,10 +358,11 @@ void ReplayServer::on_learner_message(wire::Received& msg, Clock::time_point now
     if (reason.empty() && !learner && learners_.size() >= kMaxLearners)
       reason = "too many learners (" + std::to_string(kMaxLearners) + ")";
     if (reason.empty()) {
-      if (run_finished_ && !again)
+      if (state_.finished_by && *state_.finished_by != hello.incarnation()) {
         log_->info("learner '{}' (incarnation {:x}) connected after the run finished: the run goes on, and inserts "
                    "are rate-limited again", printable(hello.peer_id()), hello.incarnation());
-      run_finished_ = run_finished_ && again;
+        state_.finished_by.reset();
+      }
       LearnerRecord& l = learners_[rid];
       // A new incarnation starts with nothing queued: serve() drops the old one's requests without counting them.
       if (!again) l.queued = 0;
@@ -410,14 +416,17 @@ void ReplayServer::on_sample_request(const std::string& rid, LearnerRecord& lear
 }
 
 // The requests the finished learner left queued are dropped: served, they would count as sampled by nobody, and
-// a resumed run's limiter would start that far behind.
+// a resumed run's limiter would start that far behind. A snapshot is owed at once, so that a replay killed after
+// the end and restored still knows it.
 void ReplayServer::on_run_finished(const std::string& rid, LearnerRecord& learner, const wire::RunFinished& done) {
   std::erase_if(requests_, [&](const QueuedRequest& r) { return r.routing_id == rid; });
   learner.queued = 0;
-  if (!run_finished_)
+  if (!state_.finished_by) {
     log_->info("learner '{}' finished the run at {} updates and {} fleet env steps: inserts are no longer held, and "
                "actors are told to stop", printable(learner.peer_id), done.learner_updates(), done.env_steps());
-  run_finished_ = true;
+    snapshot_owed_ = true;
+  }
+  state_.finished_by = learner.incarnation;
   wire::Envelope echo;
   *echo.mutable_run_finished() = done;
   send(learner_side_, rid, echo);
@@ -482,7 +491,7 @@ void ReplayServer::reply_hello(Side& side, const std::string& rid, const std::st
   reply->set_accepted(reason.empty());
   reply->set_reason(reason);
   *reply->mutable_server() = mine_;
-  reply->set_run_finished(run_finished_);
+  reply->set_run_finished(run_finished());
   reply->set_samples_per_insert(state_.limiter.config().samples_per_insert);
   if (reason.empty()) fill_owed(side, rid, reply);
   send(side, rid, envelope);
@@ -533,7 +542,7 @@ void ReplayServer::make_progress(Clock::time_point now) {
   account_wait(!requests_.empty(), requests_held_since_, state_.sample_wait_s, now);
 }
 
-bool ReplayServer::may_insert() const { return run_finished_ || state_.limiter.can_insert(state_.buffer.size()); }
+bool ReplayServer::may_insert() const { return run_finished() || state_.limiter.can_insert(state_.buffer.size()); }
 
 void ReplayServer::store(const std::string& rid, ActorRecord& actor, const wire::Transitions& meta,
                          const TransitionBatch& batch, bool held) {
@@ -587,7 +596,7 @@ void ReplayServer::ack(const std::string& rid, uint64_t sequence, const std::str
   a->set_accepted(error.empty());
   a->set_error(error);
   a->set_held(held);
-  a->set_run_finished(run_finished_);
+  a->set_run_finished(run_finished());
   send(actor_side_, rid, ack_);
 }
 
@@ -614,16 +623,20 @@ void ReplayServer::periodic(Clock::time_point now) {
                "refused {}, lost batches {}{}",
                state_.buffer.size(), state_.buffer.capacity(), state_.buffer.total_added(), state_.sampled,
                held_.size(), requests_.size(), state_.actors.size(), learners_.size(), state_.refusals.total,
-               state_.actors.lost_batches(), run_finished_ ? "; the run is finished" : "");
+               state_.actors.lost_batches(), run_finished() ? "; the run is finished" : "");
   }
   if (auto outcome = background_.poll()) record_snapshot(*outcome, background_covers_);
-  if (!config_.snapshot_path.empty() && config_.snapshot_every_s > 0 && now >= next_snapshot_) {
+  if (config_.snapshot_path.empty()) return;
+  if (config_.snapshot_every_s > 0 && now >= next_snapshot_) {
     next_snapshot_ = now + duration(config_.snapshot_every_s);
-    if (!background_.running()) start_periodic_snapshot();  // else one is still being written: this one waits
+    // One still being written makes this one wait for the next interval.
+    if (!background_.running()) start_background_snapshot();
   }
+  if (snapshot_owed_ && !background_.running()) start_background_snapshot();
 }
 
-void ReplayServer::start_periodic_snapshot() {
+void ReplayServer::start_background_snapshot() {
+  snapshot_owed_ = false;
   const uint64_t covered = rotate_journal();
   try {
     background_.start(config_.snapshot_path, state_);
@@ -661,12 +674,12 @@ SnapshotOutcome ReplayServer::write_snapshot_here() {
   return outcome;
 }
 
-// A failed periodic snapshot (a full disk) is worth a loud log line, not the replay's life; the final one's error
+// A failed background snapshot (a full disk) is worth a loud log line, not the replay's life; the final one's error
 // is thrown before it gets here.
 void ReplayServer::record_snapshot(const SnapshotOutcome& outcome, uint64_t covered) {
   if (!outcome.error.empty()) {
     ++failed_snapshots_;
-    log_->error("periodic snapshot failed: {}", outcome.error);
+    log_->error("background snapshot failed: {}", outcome.error);
   } else {
     ++snapshots_;
     last_snapshot_s_ = outcome.seconds;
@@ -706,7 +719,7 @@ void ReplayServer::publish_stats(Clock::time_point now) {
       .journal_failures = journal_failures_,
       .last_snapshot_s = last_snapshot_s_,
       .snapshot_running = background_.running(),
-      .run_finished = run_finished_,
+      .run_finished = run_finished(),
   };
 }
 

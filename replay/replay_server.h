@@ -139,12 +139,14 @@ class ReplayServer {
   void make_progress(std::chrono::steady_clock::time_point now);
   // Whether an insert may land now: the limiter allows it, or the run is finished (no learner will sample).
   bool may_insert() const;
+  bool run_finished() const { return state_.finished_by.has_value(); }
   void store(const std::string& routing_id, ActorRecord& actor, const wire::Transitions& meta,
              const TransitionBatch& batch, bool held);
   void serve(const QueuedRequest& request, std::chrono::steady_clock::time_point now);
   void fill_stats(wire::ReplayStats* stats, std::chrono::steady_clock::time_point now);
   void periodic(std::chrono::steady_clock::time_point now);
-  void start_periodic_snapshot();
+  // Periodic, or owed at the run's end; written by a forked child (replay/background_snapshot.h).
+  void start_background_snapshot();
   SnapshotOutcome write_snapshot_here();  // on this thread; the error, if any, in the outcome
   // Counts and logs a snapshot's outcome; once one is written, the journal segments up to `covered` go.
   void record_snapshot(const SnapshotOutcome& outcome, uint64_t covered);
@@ -175,7 +177,6 @@ class ReplayServer {
   size_t held_bytes_ = 0;
   std::deque<QueuedRequest> requests_;
   std::optional<std::chrono::steady_clock::time_point> inserts_held_since_, requests_held_since_;
-  bool run_finished_ = false;
 
   // Reused across messages, so the steady state allocates little.
   TransitionBatch decoded_, sampled_;
@@ -184,6 +185,7 @@ class ReplayServer {
   std::chrono::steady_clock::time_point next_snapshot_, next_tick_, next_status_;
   BackgroundSnapshot background_;
   uint64_t background_covers_ = 0;  // the last journal segment the background snapshot holds
+  bool snapshot_owed_ = false;      // the run finished: a snapshot goes as soon as none is being written
   std::unique_ptr<JournalWriter> journal_;
   uint64_t snapshots_ = 0, failed_snapshots_ = 0, journal_failures_ = 0;
   double last_snapshot_s_ = 0;

@@ -4,6 +4,7 @@
 // server's other state (sockets, handshakes, held inserts, queued requests) is by construction never saved.
 
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "replay/actor_table.h"
@@ -39,6 +40,9 @@ struct ReplayState {
   uint64_t sampled = 0;        // transitions ever sampled
   double insert_wait_s = 0;    // wall-clock seconds during which at least one insert was held by the limiter
   double sample_wait_s = 0;    // wall-clock seconds during which at least one sample request was held
+  // The incarnation of the learner that said RunFinished, until a learner of another one says Hello (a resumed
+  // run). Kept across a restart, so that a replay restored after the end still tells its actors to stop.
+  std::optional<uint64_t> finished_by;
 };
 
 // Books a batch as stored: into the buffer, the limiter's count and the actor's record (whether it arrives now or

@@ -20,6 +20,8 @@ void write_snapshot(const std::string& path, const ReplayState& state) {
     w.pod<uint64_t>(state.sampled);
     w.pod<double>(state.insert_wait_s);
     w.pod<double>(state.sample_wait_s);
+    w.pod<uint8_t>(state.finished_by.has_value());
+    w.pod<uint64_t>(state.finished_by.value_or(0));
   });
 }
 
@@ -40,6 +42,11 @@ ReplayState read_snapshot(const std::string& path, const ReplayShape& shape, boo
     state.sampled = r.pod<uint64_t>("sampled");
     state.insert_wait_s = r.pod<double>("insert wait");
     state.sample_wait_s = r.pod<double>("sample wait");
+    if (version >= 3) {
+      const bool finished = r.pod<uint8_t>("run finished") != 0;
+      const auto by = r.pod<uint64_t>("finished by");
+      if (finished) state.finished_by = by;
+    }
   });
   return state;
 }

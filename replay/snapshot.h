@@ -11,8 +11,9 @@
 
 namespace es {
 
-// Version 2 added the env digest; version 1 is still read (its digest unknown, 0).
-constexpr uint32_t kSnapshotVersion = 2;
+// Version 2 added the env digest, version 3 the run's end (finished_by); both older ones are still read (a
+// digest unknown, 0; a run not finished).
+constexpr uint32_t kSnapshotVersion = 3;
 
 // Throws std::runtime_error naming the path when the file cannot be written.
 void write_snapshot(const std::string& path, const ReplayState& state);

@@ -434,6 +434,47 @@ TEST(ReplayServer, AtTheEndOfARunHeldInsertsLandAndActorsAreToldToStopUntilALear
   EXPECT_TRUE(eventually(*c.server, [](const ReplayServerStats& s) { return s.held_inserts == 1 && !s.run_finished; }));
 }
 
+// The run's end is state: a snapshot is written as soon as a learner finishes (here with no periodic ones), and
+// a replay killed after it and restored goes on telling its actors to stop, until a resumed run says Hello.
+TEST(ReplayServer, ARunsEndIsSnapshottedAtOnceAndSurvivesARestore) {
+  const test::TempDir scratch("es_replay_run_end");
+  ReplayServerConfig c = config(/*min_size=*/1, /*samples_per_insert=*/1, /*error_buffer=*/16);
+  c.snapshot_path = (scratch.path() / "replay.snap").string();
+  c.snapshot_every_s = 0;
+  {
+    Connected first(c);
+    first.actor.send(transitions(1, numbered(0, 8)));
+    ASSERT_TRUE(first.actor.ack().accepted());
+    first.learner.send(run_finished(5, 8));
+    first.learner.run_finished();
+    ASSERT_TRUE(eventually(*first.server, [](const ReplayServerStats& s) { return s.snapshots == 1; }))
+        << "the end is snapshotted without waiting for a period or a stop";
+    first.server.stop();  // and no final snapshot: a death
+  }
+  c.restore = true;
+  zmq::context_t context(1);
+  RunningServer second(c);
+  EXPECT_TRUE(second->stats().run_finished);
+  Peer actor(context, second->actor_endpoint(), "actor-0");
+  actor.send(hello(wire::ROLE_ACTOR, "actor-0", 2));
+  EXPECT_TRUE(actor.hello_reply().run_finished()) << "a restarted actor is told at once that it has nothing to do";
+  for (int s = 1; s <= 4; ++s) actor.send(transitions(s, numbered(8 * s, 8)));  // past the limiter's window
+  for (int s = 1; s <= 4; ++s) {
+    const wire::InsertAck ack = actor.ack();
+    EXPECT_FALSE(ack.held()) << "no learner will sample: nothing is held";
+    EXPECT_TRUE(ack.run_finished());
+  }
+  Peer learner(context, second->learner_endpoint(), "learner-0");
+  learner.send(hello(wire::ROLE_LEARNER, "learner-0", 1));  // the learner that finished, waiting on its echo
+  EXPECT_TRUE(learner.hello_reply().accepted());
+  EXPECT_TRUE(second->stats().run_finished) << "the learner that finished is no resumed run";
+  learner.send(hello(wire::ROLE_LEARNER, "learner-0", 3));  // resumed
+  EXPECT_TRUE(learner.hello_reply().accepted());
+  actor.send(transitions(5, numbered(40, 8)));
+  EXPECT_FALSE(actor.receive(150ms)) << "a resumed run's limiter holds the insert again";
+  EXPECT_TRUE(eventually(*second, [](const ReplayServerStats& s) { return s.held_inserts == 1 && !s.run_finished; }));
+}
+
 TEST(ReplayServer, TheRequestsAFinishedLearnerLeftQueuedAreDroppedNotSampled) {
   Connected c(config(/*min_size=*/100));
   for (uint64_t id = 1; id <= 3; ++id) c.learner.send(sample_request(id, 32));
@@ -982,7 +1023,7 @@ TEST(ReplayServer, APeriodicSnapshotHoldsTheStoredTransitionsAndAFailedOneIsLogg
   EXPECT_TRUE(actor.ack().accepted()) << "the replay serves on after a failed snapshot";
   server.stop();
   // Which step fails depends on where the child was when its directory went: opening, syncing or renaming.
-  EXPECT_NE(log_text.str().find("periodic snapshot failed: " + c.snapshot_path + ": "), std::string::npos)
+  EXPECT_NE(log_text.str().find("background snapshot failed: " + c.snapshot_path + ": "), std::string::npos)
       << log_text.str();
 }
 

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <numeric>
+#include <optional>
 #include <sstream>
 #include <thread>
 #include <vector>
@@ -55,6 +56,7 @@ ReplayState filled_state() {
   s.sampled = 40;
   s.insert_wait_s = 1.5;
   s.sample_wait_s = 2.5;
+  s.finished_by = 0xfeedf00d12345678;
   return s;
 }
 
@@ -97,6 +99,7 @@ TEST(Snapshot, RoundTripsAWrappedBufferAndEveryCounter) {
   EXPECT_EQ(restored.sampled, 40u);
   EXPECT_EQ(restored.insert_wait_s, 1.5);
   EXPECT_EQ(restored.sample_wait_s, 2.5);
+  EXPECT_EQ(restored.finished_by, std::optional<uint64_t>(0xfeedf00d12345678));
   // The restored ring keeps overwriting the oldest.
   restored.buffer.add(numbered(13, 1));
   EXPECT_EQ(contents(restored.buffer).reward(0), 60.0f);
@@ -158,17 +161,25 @@ TEST(Snapshot, RefusesAnotherEnvsTransitionsUnlessAcceptedAndComparesNoUnknownDi
   EXPECT_EQ(read_snapshot(path, shape(8, 0)).buffer.size(), 8) << "a replay that knows no digest compares none";
 }
 
-TEST(Snapshot, ReadsAVersion1SnapshotWhoseDigestIsUnknown) {
-  const std::string path = temp_path("v1.snap");
+TEST(Snapshot, ReadsOlderVersionsWithoutTheRunsEndOrTheDigest) {
+  const std::string path = temp_path("old.snap");
   write_snapshot(path, filled_state());
-  // Version 1 had no digest: the 4 bytes after the env id (u64 length, then "Test-v0") go.
+  // Version 2 had no run's end: the last 9 bytes (u8 finished, u64 by whom) go.
   std::string file = file_bytes(path);
+  file.resize(file.size() - 9);
+  write_reframed(path, file, 2);
+  const ReplayState v2 = read_snapshot(path, shape());
+  EXPECT_FALSE(v2.finished_by.has_value()) << "an older replay's run was not finished";
+  EXPECT_EQ(v2.env_digest, 0x1234abcdu);
+  EXPECT_EQ(v2.sample_wait_s, 2.5);
+  // Version 1 had no digest either: the 4 bytes after the env id (u64 length, then "Test-v0") go.
   file.erase(test::kFrameHeaderBytes + 8 + 7, 4);
   write_reframed(path, file, 1);
-  const ReplayState restored = read_snapshot(path, shape(8, 0x99));
-  EXPECT_EQ(restored.env_digest, 0u);
-  EXPECT_EQ(restored.buffer.total_added(), 13);
-  EXPECT_EQ(restored.sampled, 40u);
+  const ReplayState v1 = read_snapshot(path, shape(8, 0x99));
+  EXPECT_EQ(v1.env_digest, 0u);
+  EXPECT_EQ(v1.buffer.total_added(), 13);
+  EXPECT_EQ(v1.sampled, 40u);
+  EXPECT_FALSE(v1.finished_by.has_value());
 }
 
 TEST(Snapshot, AnEmptyReplayRoundTrips) {
@@ -177,6 +188,7 @@ TEST(Snapshot, AnEmptyReplayRoundTrips) {
   const ReplayState restored = read_snapshot(path, shape());
   EXPECT_EQ(restored.buffer.size(), 0);
   EXPECT_EQ(restored.actors.size(), 0u);
+  EXPECT_FALSE(restored.finished_by.has_value());
 }
 
 // The children of this process, by /proc (a BackgroundSnapshot keeps its child's pid to itself).
