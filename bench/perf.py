@@ -375,6 +375,7 @@ def replay(p, tmp):
     return {
         "env": env, "ingest": rows, "ingest_journaled": journal_rows,
         "sample_transitions_per_s": median([x["transitions_per_s"] for x in sample]),
+        "sample_batches_per_request": sample[0].get("batches_per_request", 1),
         "p50_ms": median([x["p50_ms"] for x in sample]), "p99_ms": median([x["p99_ms"] for x in sample]),
         # The ring buffer's layout: obs, next_obs, action, reward, terminated, truncated, all float32.
         "bytes_per_transition_layout": 4 * (2 * obs + act + 3),
@@ -578,7 +579,8 @@ def report(info, profile, res):
             lines.append(f"  {name:<40}{i['transitions_per_s'] / 1e6:>8.2f} M/s  " +
                          check(f"replay {name}", f"{i['transitions_per_s'] / 1e6:.2f} M/s", ">=1 M/s",
                                i["transitions_per_s"] >= REPLAY_MIN_RATE) + f"  ({ratio:.2f}x unjournaled)")
-        lines.append(f"  {'sampled by a learner, 256-batches':<40}{R['sample_transitions_per_s'] / 1e6:>8.2f} M/s  " +
+        sampled = f"sampled by a learner, {R.get('sample_batches_per_request', 1)} x 256 per reply"
+        lines.append(f"  {sampled:<40}{R['sample_transitions_per_s'] / 1e6:>8.2f} M/s  " +
                      check("replay sampled", f"{R['sample_transitions_per_s'] / 1e6:.2f} M/s", ">=1 M/s",
                            R["sample_transitions_per_s"] >= REPLAY_MIN_RATE))
         lines.append(f"  {'256-batch latency p50 / p99':<40}{R['p50_ms']:>6.3f} / {R['p99_ms']:.3f} ms  " +

@@ -3,7 +3,7 @@
 // limiter that never holds either side back) and runs one subcommand at a time against it:
 //   ingest        N actor connections (one thread each, a ReplaySink apiece, es-actor's message size and
 //                 window) sending one random batch over and over: transitions/s acknowledged, summed
-//   sample        a learner (ReplaySource, es-learner's prefetch) drawing batches: transitions/s; then one
+//   sample        a learner (ReplaySource, es-learner's requests) drawing batches: transitions/s; then one
 //                 request at a time on its own connection: p50/p99 request-to-decoded-batch latency
 // One JSON line per measurement.
 
@@ -124,11 +124,12 @@ double percentile(std::vector<double> v, double q) {
   return v[k];
 }
 
-void sample(const Common& c, int batch_size, int prefetch, int latency_requests) {
+void sample(const Common& c, int batch_size, const es::ReplaySourceOptions& requests, int latency_requests) {
   zmq::context_t context(1);
   const auto log = make_log();
-  es::ReplaySource source(context, c.endpoint, identity(c, es::wire::ROLE_LEARNER, "bench-learner"),
-                          {.prefetch = prefetch, .wait_s = 5.0}, log);
+  es::ReplaySourceOptions options = requests;
+  options.wait_s = 5.0;
+  es::ReplaySource source(context, c.endpoint, identity(c, es::wire::ROLE_LEARNER, "bench-learner"), options, log);
   es::TransitionBatch batch;
   for (const auto warm = Clock::now(); seconds_since(warm) < 0.2 * c.seconds;) source.next(batch_size, &batch);
   int64_t batches = 0;
@@ -154,6 +155,7 @@ void sample(const Common& c, int batch_size, int prefetch, int latency_requests)
   es::bench::JsonLine()
       .add("mode", "sample")
       .add("batch_size", batch_size)
+      .add("batches_per_request", requests.batches_per_request)
       .add("transitions_per_s", rate)
       .add("p50_ms", percentile(ms, 0.50))
       .add("p99_ms", percentile(ms, 0.99))
@@ -167,8 +169,8 @@ int main(int argc, char** argv) {
   CLI::App app{"replay_bench: loopback clients of a running es-replay"};
   app.require_subcommand(1);
   Common c;
-  int actors = 1, per_message = 16, window = es::ReplaySinkOptions{}.window, batch_size = 256, prefetch = 4,
-      latency_requests = 1000;
+  int actors = 1, per_message = 16, window = es::ReplaySinkOptions{}.window, batch_size = 256, latency_requests = 1000;
+  es::ReplaySourceOptions requests;
   const auto common = [&](CLI::App* sub, const char* endpoint_help) {
     sub->add_option("--replay", c.endpoint, endpoint_help)->required();
     sub->add_option("--env", c.env, "Env id (dimensions)")->capture_default_str();
@@ -182,12 +184,14 @@ int main(int argc, char** argv) {
   CLI::App* out = app.add_subcommand("sample", "A learner sampling, then request latency");
   common(out, "es-replay's learner endpoint");
   out->add_option("--batch-size", batch_size, "Transitions per request")->capture_default_str();
-  out->add_option("--prefetch", prefetch, "Requests in flight while sampling")->capture_default_str();
+  out->add_option("--prefetch", requests.prefetch, "Requests in flight while sampling")->capture_default_str();
+  out->add_option("--batches-per-request", requests.batches_per_request, "Batches per request while sampling")
+      ->capture_default_str();
   out->add_option("--latency-requests", latency_requests, "Requests timed one at a time")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   try {
     if (*in) ingest(c, actors, per_message, window);
-    if (*out) sample(c, batch_size, prefetch, latency_requests);
+    if (*out) sample(c, batch_size, requests, latency_requests);
     return 0;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "replay_bench: error: %s\n", e.what());

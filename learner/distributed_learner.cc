@@ -44,6 +44,7 @@ DistributedLearner::DistributedLearner(TrainConfig config, FleetConfig fleet, Ru
       context_, fleet_.replay, me,
       ReplaySourceOptions{
           .prefetch = fleet_.prefetch,
+          .batches_per_request = fleet_.batches_per_request,
           .samples_per_insert = static_cast<double>(config_.batch_size) * config_.updates_per_step,
           .connection = {.silence_s = fleet_.replay_timeout_s}},
       log_);

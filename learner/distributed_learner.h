@@ -30,7 +30,8 @@ struct FleetConfig {
   std::string replay = "tcp://127.0.0.1:5556";  // es-replay's learner socket
   std::string weights_bind = "tcp://*:5557";
   int64_t publish_every = 100;  // updates between weight publishes
-  int prefetch = 4;             // sample requests in flight
+  int prefetch = ReplaySourceOptions{}.prefetch;  // sample requests in flight
+  int batches_per_request = ReplaySourceOptions{}.batches_per_request;
   double replay_timeout_s = 5;  // a replay silent this long is presumed gone
   double fleet_every_s = 5;     // seconds between fleet.csv rows
 };

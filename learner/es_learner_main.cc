@@ -17,6 +17,9 @@ void add_fleet_flags(CLI::App& app, es::FleetConfig& f) {
       ->check(es::positive());
   app.add_option("--prefetch", f.prefetch, "Sample requests in flight")->capture_default_str()
       ->check(CLI::Range(1, 64));
+  app.add_option("--batches-per-request", f.batches_per_request,
+                 "Batches sampled per request (fewer, larger replies; at most the replay's largest sample)")
+      ->capture_default_str()->check(CLI::Range(1, 64));
   app.add_option("--replay-timeout", f.replay_timeout_s, "Seconds without a reply before the replay is presumed gone")
       ->capture_default_str()->check(es::positive());
   app.add_option("--fleet-every", f.fleet_every_s, "Seconds between fleet.csv rows")->capture_default_str()

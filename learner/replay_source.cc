@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <stdexcept>
+#include <utility>
 
 namespace es {
 namespace {
@@ -20,13 +21,14 @@ ReplaySource::ReplaySource(zmq::context_t& context, std::string endpoint, const 
       obs_dim_(me.obs_dim),
       act_dim_(me.act_dim) {
   if (options_.prefetch < 1) throw std::invalid_argument("--prefetch must be at least 1");
+  if (options_.batches_per_request < 1) throw std::invalid_argument("--batches-per-request must be at least 1");
 }
 
 void ReplaySource::top_up(int batch_size) {
   while (connection_.in_session() && static_cast<int>(in_flight_.size()) < options_.prefetch) {
     wire::SampleRequest& r = *request_.mutable_sample_request();
     r.set_request_id(next_request_);
-    r.set_batch_size(static_cast<uint32_t>(batch_size));
+    r.set_batch_size(static_cast<uint32_t>(batch_size * per_request_));
     if (!connection_.send(request_)) return;
     in_flight_.push_back(next_request_++);
   }
@@ -42,20 +44,37 @@ bool ReplaySource::on_reply(wire::SampleReply* reply, int batch_size, Transition
     for (const wire::ActorStats& a : stats_.actors())
       episodes_.insert(episodes_.end(), a.recent_episodes().begin(), a.recent_episodes().end());
   }
+  const int requested = batch_size * per_request_;
   if (!reply->error().empty())
     throw std::runtime_error("es-replay at " + connection_.endpoint() + " refused a request for " +
-                             std::to_string(batch_size) + " transitions: " + reply->error());
-  std::string error = reply->count() == static_cast<uint32_t>(batch_size)
-                          ? wire::decode(*reply, obs_dim_, act_dim_, out)
-                          : "count " + std::to_string(reply->count()) + ", requested " + std::to_string(batch_size);
+                             std::to_string(requested) + " transitions: " + reply->error());
+  std::string error = reply->count() == static_cast<uint32_t>(requested)
+                          ? wire::decode(*reply, obs_dim_, act_dim_, per_request_ == 1 ? out : &pending_)
+                          : "count " + std::to_string(reply->count()) + ", requested " + std::to_string(requested);
   if (!error.empty()) {
     log_->warn("dropped a malformed sample from es-replay at {}: {}", connection_.endpoint(), error);
     return false;
   }
+  if (per_request_ > 1) {
+    pending_count_ = per_request_;
+    taken_ = 0;
+    take_pending(batch_size, out);
+  }
   return true;
 }
 
+void ReplaySource::take_pending(int batch_size, TransitionBatch* out) {
+  const auto to = fields(*out);
+  const auto from = fields(std::as_const(pending_));
+  for (size_t f = 0; f < to.size(); ++f) *to[f] = from[f]->middleCols(taken_ * batch_size, batch_size);
+  ++taken_;
+}
+
 bool ReplaySource::next(int batch_size, TransitionBatch* out) {
+  if (taken_ < pending_count_) {
+    take_pending(batch_size, out);
+    return true;
+  }
   const auto start = Clock::now();
   bool got = false;
   do {
@@ -67,6 +86,7 @@ bool ReplaySource::next(int batch_size, TransitionBatch* out) {
     if (event == ReplayConnection::Event::kFreshSession) {
       in_flight_.clear();
       compare_ratio(connection_.session_reply(), batch_size);
+      fit_requests(connection_.session_reply(), batch_size);
     }
     if (event == ReplayConnection::Event::kResumedSession) reconcile(connection_.session_reply());
     if (event == ReplayConnection::Event::kMessage) {
@@ -122,6 +142,22 @@ void ReplaySource::compare_ratio(const wire::HelloReply& reply, int batch_size) 
   log_->warn("es-replay at {} samples {} transitions per transition inserted, where this learner's --batch-size x "
              "--utd asks for {}: it makes {:.3g} updates per env step", connection_.endpoint(), theirs, ours,
              theirs / batch_size);
+}
+
+void ReplaySource::fit_requests(const wire::HelloReply& reply, int batch_size) {
+  const int wanted = options_.batches_per_request;
+  if (reply.max_sample_batch() == 0) {  // an older replay, which does not say
+    per_request_ = 1;
+    if (wanted > 1)
+      log_->warn("es-replay at {} does not say how many transitions it samples at once: one batch per request",
+                 connection_.endpoint());
+    return;
+  }
+  const auto most = static_cast<int>(reply.max_sample_batch() / static_cast<uint32_t>(batch_size));
+  per_request_ = std::clamp(most, 1, wanted);
+  if (per_request_ < wanted)
+    log_->warn("es-replay at {} samples at most {} transitions at once: {} batches of {} per request, not {}",
+               connection_.endpoint(), reply.max_sample_batch(), per_request_, batch_size, wanted);
 }
 
 void ReplaySource::take_episodes(std::vector<wire::EpisodeStat>* out) {

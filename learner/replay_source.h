@@ -1,8 +1,10 @@
 #pragma once
 // The learner's BatchSource over ZeroMQ: SampleRequests to es-replay, `prefetch` of them in flight, so the
 // learner never waits a round trip per batch — while it updates on one batch, the next ones are being sampled
-// and sent. Every reply carries the replay's counters (ReplayStats); the newest are kept, and the finished
-// episodes they report (each once) are collected for the learner.
+// and sent. Each request may ask for several batches at once, handed out one per next(): each message costs the
+// replay and both ZeroMQ I/O threads far more than its bytes. Every reply carries the replay's counters
+// (ReplayStats); the newest are kept, and the finished episodes they report (each once) are collected for the
+// learner.
 //
 // When the replay restarts, the requests it held are written off and as many are issued again; when it was only
 // slow (the same replay answers the Hello) they stay in flight. While it is away next() returns false after
@@ -21,7 +23,11 @@
 namespace es {
 
 struct ReplaySourceOptions {
-  int prefetch = 4;     // sample requests in flight
+  int prefetch = 1;  // sample requests in flight
+  // Batches per request, at most as many as the replay's largest sample holds (HelloReply.max_sample_batch). The
+  // defaults keep as many batches on their way as 4 requests of one did, at a quarter of the messages: under
+  // es-launch on 2 cores that made the learner 6-10 % faster.
+  int batches_per_request = 4;
   double wait_s = 0.1;  // the longest one next() call waits
   // The replay's samples per insert this learner's flags ask for (--batch-size x --utd); a replay that says
   // otherwise at the handshake is warned of, with the updates per env step it makes. 0: not compared.
@@ -51,6 +57,8 @@ class ReplaySource final : public BatchSource {
 
  private:
   void top_up(int batch_size);
+  // Copies the next batch of the last reply into *out.
+  void take_pending(int batch_size, TransitionBatch* out);
   // Returns true when *out now holds a batch from the reply.
   bool on_reply(wire::SampleReply* reply, int batch_size, TransitionBatch* out);
   // After a Hello answered by the same replay: writes off the requests it no longer holds (their replies, or the
@@ -58,6 +66,8 @@ class ReplaySource final : public BatchSource {
   void reconcile(const wire::HelloReply& reply);
   // At a fresh session: warns when the replay's samples per insert are not those options.samples_per_insert asks.
   void compare_ratio(const wire::HelloReply& reply, int batch_size) const;
+  // At a fresh session: as many batches per request as asked for and the replay serves in one sample.
+  void fit_requests(const wire::HelloReply& reply, int batch_size);
 
   ReplayConnection connection_;
   ReplaySourceOptions options_;
@@ -65,6 +75,9 @@ class ReplaySource final : public BatchSource {
   int obs_dim_, act_dim_;
 
   std::deque<uint64_t> in_flight_;  // request ids, oldest first
+  int per_request_ = 1;             // batches per request in this session
+  TransitionBatch pending_;         // the last reply of several batches, taken_ of its pending_count_ handed out
+  int taken_ = 0, pending_count_ = 0;
   uint64_t next_request_ = 1;
   bool has_stats_ = false;
   wire::ReplayStats stats_;

@@ -493,6 +493,7 @@ void ReplayServer::reply_hello(Side& side, const std::string& rid, const std::st
   *reply->mutable_server() = mine_;
   reply->set_run_finished(run_finished());
   reply->set_samples_per_insert(state_.limiter.config().samples_per_insert);
+  reply->set_max_sample_batch(static_cast<uint32_t>(max_batch_));
   if (reason.empty()) fill_owed(side, rid, reply);
   send(side, rid, envelope);
 }

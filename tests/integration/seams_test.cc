@@ -310,7 +310,8 @@ TEST(ReplaySource, AfterACutConnectionAsksAgainForTheBatchesWhoseRepliesWereLost
   test::TcpProxy proxy(replay.actor_port() + 1);
   zmq::context_t context;
   ReplaySource source(context, proxy.endpoint(), identity(wire::ROLE_LEARNER, "learner"),
-                      {.prefetch = 3, .wait_s = 0.05, .connection = kQuickToNoticeSilence}, quiet_log());
+                      {.prefetch = 3, .batches_per_request = 1, .wait_s = 0.05, .connection = kQuickToNoticeSilence},
+                      quiet_log());
   TransitionBatch out;
   for (auto until = std::chrono::steady_clock::now() + 5s;
        replay.server().stats().queued_requests < 3 && std::chrono::steady_clock::now() < until;)
@@ -329,6 +330,32 @@ TEST(ReplaySource, AfterACutConnectionAsksAgainForTheBatchesWhoseRepliesWereLost
     got = source.next(16, &out);
   EXPECT_TRUE(got) << "the learner asked again instead of waiting for replies that will never come";
   EXPECT_EQ(out.size(), 16);
+}
+
+// A request asks for several batches, handed out one per next(), but never for more than the replay samples at
+// once: here 2 of 8 (its largest sample is 2 x an error buffer of 16), where 10 were asked for.
+TEST(ReplaySource, TakesSeveralBatchesPerRequestUpToTheReplaysLargestSample) {
+  HeldActor a;  // 24 stored, 16 held: a sample of 32 is allowed, and then no other until more is inserted
+  std::ostringstream log_text;
+  auto log = std::make_shared<spdlog::logger>("learner", std::make_shared<spdlog::sinks::ostream_sink_st>(log_text));
+  ReplaySource source(a.context, a.replay.learners(), identity(wire::ROLE_LEARNER, "learner"),
+                      {.prefetch = 1, .batches_per_request = 10, .wait_s = 0.05}, log);
+  TransitionBatch out;
+  bool got = false;
+  for (auto until = std::chrono::steady_clock::now() + 5s; !got && std::chrono::steady_clock::now() < until;)
+    got = source.next(8, &out);
+  ASSERT_TRUE(got);
+  EXPECT_EQ(a.replay.wait_for([](const auto& s) { return s.sampled == 32; }).sampled, 32u)
+      << "one request, for the 4 batches of 8 that the largest sample holds";
+  EXPECT_NE(log_text.str().find("samples at most 32 transitions at once: 4 batches of 8 per request, not 10"),
+            std::string::npos)
+      << log_text.str();
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_TRUE(source.next(8, &out)) << "the rest of the reply, with no wait";
+    EXPECT_EQ(out.size(), 8);
+  }
+  EXPECT_FALSE(source.next(8, &out)) << "the next request is held: nothing was inserted since";
+  EXPECT_EQ(a.replay.server().stats().sampled, 32u);
 }
 
 TEST(ReplaySource, WarnsOfAReplayWhoseSamplesPerInsertAreNotWhatItsFlagsAskFor) {
