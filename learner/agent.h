@@ -26,6 +26,9 @@ class Agent {
   // One gradient step on a batch. Allocates nothing once the batch size is fixed.
   virtual UpdateStats update(const TransitionBatch& batch) = 0;
   virtual int64_t updates() const = 0;
+  // The caller is about to wait (for data) before its next update: threads that share the updates stop spinning
+  // for it and block until then.
+  virtual void rest() = 0;
   // The updates that moved the acting network (the delayed actor's steps): its weights change with no others.
   virtual int64_t policy_updates() const = 0;
   // The acting network, in the layout a Policy built from policy_spec() accepts.

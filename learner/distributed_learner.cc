@@ -46,6 +46,7 @@ DistributedLearner::DistributedLearner(TrainConfig config, FleetConfig fleet, Ru
           .prefetch = fleet_.prefetch,
           .batches_per_request = fleet_.batches_per_request,
           .samples_per_insert = static_cast<double>(config_.batch_size) * config_.updates_per_step,
+          .before_wait = [this] { agent_->rest(); },  // a learner short of data leaves the cores to the actors
           .connection = {.silence_s = fleet_.replay_timeout_s}},
       log_);
   publisher_ =

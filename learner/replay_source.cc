@@ -79,10 +79,13 @@ bool ReplaySource::next(int batch_size, TransitionBatch* out) {
   bool got = false;
   do {
     top_up(batch_size);
-    const auto wait_start = Clock::now();
-    const auto event =
-        connection_.receive(std::max(0.0, options_.wait_s - seconds_since(start)), !in_flight_.empty(), &reply_);
-    wait_s_ += seconds_since(wait_start);
+    auto event = connection_.receive(0, !in_flight_.empty(), &reply_);
+    if (event == ReplayConnection::Event::kNothing) {
+      if (options_.before_wait) options_.before_wait();
+      const auto wait_start = Clock::now();
+      event = connection_.receive(std::max(0.0, options_.wait_s - seconds_since(start)), !in_flight_.empty(), &reply_);
+      wait_s_ += seconds_since(wait_start);
+    }
     if (event == ReplayConnection::Event::kFreshSession) {
       in_flight_.clear();
       compare_ratio(connection_.session_reply(), batch_size);

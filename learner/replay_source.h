@@ -14,6 +14,7 @@
 
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -32,6 +33,8 @@ struct ReplaySourceOptions {
   // The replay's samples per insert this learner's flags ask for (--batch-size x --utd); a replay that says
   // otherwise at the handshake is warned of, with the updates per env step it makes. 0: not compared.
   double samples_per_insert = 0;
+  // Called when next() has no batch at hand and is about to wait for one (es-learner rests its update threads).
+  std::function<void()> before_wait;
   ReplayConnectionOptions connection;
 };
 

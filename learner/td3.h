@@ -45,6 +45,7 @@ class Td3 final : public Agent {
 
   UpdateStats update(const TransitionBatch& batch) override;
   int64_t updates() const override { return updates_; }
+  void rest() override { pool_.rest(); }
   int64_t policy_updates() const override { return updates_ / config_.policy_delay; }
   const nn::MlpSpec& policy_spec() const override { return actor_.spec(); }
   Eigen::Map<const Vector> policy_params() const override { return actor_.params(); }

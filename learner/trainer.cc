@@ -17,17 +17,6 @@ namespace {
 // the disagreement).
 constexpr CheckpointFormat kCheckpoint{"ESTRAIN", 4, 2, 4};
 
-// es-train steps its env on the learner's own thread between updates, and nothing else wants the other cores:
-// its workers spin through the step (Hopper's ~0.15 ms, Humanoid's ~0.5) rather than block and be woken for each
-// update. Over 14 alternating Hopper runs here, a step took 2.88 ms against 3.21 (medians), and its time beyond
-// the update was at most 0.25 ms, against up to 0.68 ms with the workers blocking.
-constexpr std::chrono::microseconds kSpinThroughEnvStep{2000};
-
-TrainConfig single_process(TrainConfig config) {
-  config.td3.idle_spin = kSpinThroughEnvStep;
-  return config;
-}
-
 }  // namespace
 
 // The learner's current actor as a PolicySource; its version is the count of actor steps + 1 (1 = initial
@@ -48,7 +37,7 @@ class Trainer::AgentPolicySource final : public PolicySource {
 };
 
 Trainer::Trainer(TrainConfig config, RunDir run, std::shared_ptr<spdlog::logger> log)
-    : config_(single_process(std::move(config))),
+    : config_(std::move(config)),
       run_(std::move(run)),
       log_(std::move(log)),
       eval_env_(env::make_env(config_.env, env_options(config_))),

@@ -63,12 +63,14 @@ void ThreadPool::dispatch(void* task, Call call) {
 
 void ThreadPool::worker(int part) {
   int64_t seen = 0;
+  int64_t rests = rests_.load(std::memory_order_acquire);
   for (;;) {
     const auto spin_until = std::chrono::steady_clock::now() + idle_spin_;
     int64_t g = generation_.load(std::memory_order_acquire);
     for (int spins = 0; g == seen; ++spins) {
       if (spins % kSpinsPerWorkerYield == kSpinsPerWorkerYield - 1) std::this_thread::yield();
-      if ((spins & 255) == 255 && std::chrono::steady_clock::now() > spin_until) {
+      if (rests_.load(std::memory_order_acquire) != rests ||
+          ((spins & 255) == 255 && std::chrono::steady_clock::now() > spin_until)) {
         std::unique_lock lock(mutex_);
         sleepers_.fetch_add(1);
         wake_.wait(lock, [&] { return generation_.load() != seen; });
@@ -81,6 +83,7 @@ void ThreadPool::worker(int part) {
     if (g < 0) return;
     seen = g;
     call_(task_, part, size());
+    rests = rests_.load(std::memory_order_relaxed);  // before finishing: a rest() once run() returns is seen
     finished_.fetch_add(1, std::memory_order_release);
   }
 }

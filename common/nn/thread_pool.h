@@ -1,7 +1,8 @@
 #pragma once
 // A fixed team of threads that runs one task at a time, split into parts: what the learner uses to spread each
 // layer's products over the cores. Workers spin for a while between tasks (a layer's products come microseconds
-// apart) and then block, so an idle learner costs no CPU. Nothing allocates after construction.
+// apart) and then block, or at once when the caller says it will wait (rest), so an idle learner costs no CPU.
+// Nothing allocates after construction.
 
 #include <atomic>
 #include <chrono>
@@ -19,9 +20,12 @@ namespace es::nn {
 
 class ThreadPool {
  public:
-  // How long an idle worker spins for the next task by default: longer than the gaps between one update's
-  // products, shorter than an env step, so that a learner waiting for data does not hold a core.
-  static constexpr std::chrono::microseconds kDefaultIdleSpin{50};
+  // How long an idle worker spins for the next task by default: through the gaps between an update's products,
+  // es-train's env step between updates (Hopper's ~0.15 ms, Humanoid's ~0.5) and the caller's preemptions by the
+  // other processes on its cores, so the next task finds the worker awake rather than waits for its wake-up. On
+  // 2 cores, es-train took 2.88 ms a step against 3.21 with a 50 us spin (14 alternating Hopper runs), and es-launch
+  // made 1.4-3.7 % more updates (4 of 4 pairs). A caller about to wait longer (for data) says rest().
+  static constexpr std::chrono::microseconds kDefaultIdleSpin{2000};
 
   // threads - 1 workers join the calling thread; threads must be at least 1 (1: everything runs inline). An idle
   // worker spins for idle_spin before it blocks.
@@ -31,8 +35,11 @@ class ThreadPool {
   ThreadPool& operator=(const ThreadPool&) = delete;
 
   int size() const { return static_cast<int>(workers_.size()) + 1; }
-  // Workers blocked now, waiting for a task: those idle past their spin.
+  // Workers blocked now, waiting for a task: those idle past their spin, or told to rest.
   int blocked_workers() const { return sleepers_.load(); }
+  // The caller is about to wait (for data) rather than run the next task: idle workers block now instead of
+  // spinning out their idle_spin on cores that others may want. The next run() wakes them. Call between runs.
+  void rest() { rests_.fetch_add(1, std::memory_order_release); }
 
   // Calls task(part, size()) for every part in [0, size()) — part 0 on the calling thread — and returns once all
   // have finished. The task must not throw. Not reentrant: one caller at a time, and tasks must not call run.
@@ -60,6 +67,7 @@ class ThreadPool {
   std::atomic<int64_t> generation_{0};
   std::atomic<int> finished_{0};
   std::atomic<int> sleepers_{0};
+  std::atomic<int64_t> rests_{0};  // bumped by each rest()
   std::mutex mutex_;
   std::condition_variable wake_;
 };

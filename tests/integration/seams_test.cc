@@ -358,6 +358,25 @@ TEST(ReplaySource, TakesSeveralBatchesPerRequestUpToTheReplaysLargestSample) {
   EXPECT_EQ(a.replay.server().stats().sampled, 32u);
 }
 
+TEST(ReplaySource, SaysWhenItIsAboutToWaitForABatchAndOnlyThen) {
+  HeldActor a;  // 24 stored, 16 held: a sample of 32 is allowed, and then no other until more is inserted
+  int waits = 0;
+  ReplaySource source(a.context, a.replay.learners(), identity(wire::ROLE_LEARNER, "learner"),
+                      {.prefetch = 1, .batches_per_request = 4, .wait_s = 0.05, .before_wait = [&] { ++waits; }},
+                      quiet_log());
+  TransitionBatch out;
+  bool got = false;
+  for (auto until = std::chrono::steady_clock::now() + 5s; !got && std::chrono::steady_clock::now() < until;)
+    got = source.next(8, &out);
+  ASSERT_TRUE(got);
+  EXPECT_GT(waits, 0) << "the handshake and the first reply were waited for";
+  waits = 0;
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(source.next(8, &out));
+  EXPECT_EQ(waits, 0) << "the rest of the reply was at hand";
+  EXPECT_FALSE(source.next(8, &out)) << "the next request is held: nothing was inserted since";
+  EXPECT_GT(waits, 0);
+}
+
 TEST(ReplaySource, WarnsOfAReplayWhoseSamplesPerInsertAreNotWhatItsFlagsAskFor) {
   ServerThread replay;  // 1 sample per insert
   zmq::context_t context;

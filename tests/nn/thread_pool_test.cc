@@ -37,7 +37,7 @@ TEST(ThreadPool, PartZeroRunsOnTheCallingThread) {
 }
 
 TEST(ThreadPool, WakesWorkersThatWentToSleep) {
-  ThreadPool pool(2);
+  ThreadPool pool(2, std::chrono::microseconds(50));
   std::atomic<int> total{0};
   for (int round = 0; round < 5; ++round) {
     // Long enough for the worker to stop spinning and block.
@@ -48,7 +48,7 @@ TEST(ThreadPool, WakesWorkersThatWentToSleep) {
 }
 
 TEST(ThreadPool, AnIdleWorkerSpinsForItsIdleSpinThenBlocks) {
-  ThreadPool blocking(2);  // the default, 50 us
+  ThreadPool blocking(2, std::chrono::microseconds(50));
   ThreadPool spinning(2, std::chrono::seconds(30));
   blocking.run([](int, int) {});
   spinning.run([](int, int) {});
@@ -62,6 +62,23 @@ TEST(ThreadPool, AnIdleWorkerSpinsForItsIdleSpinThenBlocks) {
   spinning.run([&](int part, int) { total += part + 1; });
   blocking.run([&](int part, int) { total += part + 1; });
   EXPECT_EQ(total.load(), 6) << "both take the next task";
+}
+
+TEST(ThreadPool, RestBlocksTheIdleWorkersAtOnceAndTheNextRunWakesThem) {
+  ThreadPool pool(3, std::chrono::seconds(30));
+  std::atomic<int> total{0};
+  for (int round = 0; round < 3; ++round) {
+    pool.run([&](int part, int) { total += part + 1; });
+    pool.rest();  // right as run returns: a worker still on its way back to idle sees it too
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);  // a loaded machine
+    while (pool.blocked_workers() < 2 && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    ASSERT_EQ(pool.blocked_workers(), 2) << "round " << round << ": both blocked, well within their 30 s spin";
+  }
+  pool.run([&](int part, int) { total += part + 1; });
+  EXPECT_EQ(total.load(), 4 * 6) << "every round's parts ran, woken from their rest";
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_EQ(pool.blocked_workers(), 0) << "with no rest since, they spin";
 }
 
 TEST(ThreadPool, RefusesFewerThanOneThread) {
