@@ -24,7 +24,7 @@ class ThreadPool {
   // es-train's env step between updates (Hopper's ~0.15 ms, Humanoid's ~0.5) and the caller's preemptions by the
   // other processes on its cores, so the next task finds the worker awake rather than waits for its wake-up. On
   // 2 cores, es-train took 2.88 ms a step against 3.21 with a 50 us spin (14 alternating Hopper runs), and es-launch
-  // made 1.4-3.7 % more updates (4 of 4 pairs). A caller about to wait longer (for data) says rest().
+  // made 1.9-3.7 % more updates (3 of 3 alternated pairs). A caller about to wait longer (for data) says rest().
   static constexpr std::chrono::microseconds kDefaultIdleSpin{2000};
 
   // threads - 1 workers join the calling thread; threads must be at least 1 (1: everything runs inline). An idle

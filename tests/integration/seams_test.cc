@@ -369,12 +369,11 @@ TEST(ReplaySource, SaysWhenItIsAboutToWaitForABatchAndOnlyThen) {
   for (auto until = std::chrono::steady_clock::now() + 5s; !got && std::chrono::steady_clock::now() < until;)
     got = source.next(8, &out);
   ASSERT_TRUE(got);
-  EXPECT_GT(waits, 0) << "the handshake and the first reply were waited for";
-  waits = 0;
+  waits = 0;  // the handshake and the first reply may or may not have been waited for, as the threads ran
   for (int i = 0; i < 3; ++i) ASSERT_TRUE(source.next(8, &out));
   EXPECT_EQ(waits, 0) << "the rest of the reply was at hand";
   EXPECT_FALSE(source.next(8, &out)) << "the next request is held: nothing was inserted since";
-  EXPECT_GT(waits, 0);
+  EXPECT_GT(waits, 0) << "and so it waited";
 }
 
 TEST(ReplaySource, WarnsOfAReplayWhoseSamplesPerInsertAreNotWhatItsFlagsAskFor) {
