@@ -26,7 +26,6 @@ std::unique_ptr<Agent> make_agent(const TrainConfig& config, int obs_dim, const 
     sac.cql = shared.cql;
     sac.es = shared.es;
     sac.threads = shared.threads;
-    sac.idle_spin = shared.idle_spin;
     if (config.algo == "redq" && sac.target_entropy == 0.0f)
       sac.target_entropy = mbpo_target_entropy(config.env, box.dim());
     return std::make_unique<Sac>(obs_dim, box, sac, seed);

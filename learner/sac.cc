@@ -13,7 +13,7 @@ Sac::Sac(int obs_dim, ActionBox box, SacConfig config, uint64_t seed)
     : box_(std::move(box)),
       config_(std::move(config)),
       rng_(seed),
-      pool_(config_.threads, config_.idle_spin),
+      pool_(config_.threads),
       actor_(gaussian_policy_spec(obs_dim, box_.dim(), config_.hidden)),
       actor_opt_(actor_.num_params(), {.lr = config_.actor_lr}),
       critics_(obs_dim, box_.dim(), config_.critics, config_.hidden, config_.critic_lr, rng_, &pool_),

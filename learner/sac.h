@@ -9,7 +9,6 @@
 // (ood_regression.h): a behaviour model (behavior_vae.h) trains alongside, and every critic also regresses the
 // policy's actions at s and s' to the behaviour's best value there.
 
-#include <chrono>
 #include <optional>
 #include <vector>
 
@@ -47,7 +46,6 @@ struct SacConfig {
   BehaviorVaeConfig vae;        // MCQ's behaviour model
   EsConfig es;
   int threads = 1;              // learner threads (critics and layer products are shared); any count, same bits
-  std::chrono::microseconds idle_spin = nn::ThreadPool::kDefaultIdleSpin;  // an idle thread's spin before it blocks
 };
 
 // REDQ's target subset: *out = m distinct indices of 0 … pool->size()−1, uniformly, by a partial Fisher–Yates

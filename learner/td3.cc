@@ -11,7 +11,7 @@ Td3::Td3(int obs_dim, ActionBox box, Td3Config config, uint64_t seed)
     : box_(std::move(box)),
       config_(std::move(config)),
       rng_(seed),
-      pool_(config_.threads, config_.idle_spin),
+      pool_(config_.threads),
       actor_(deterministic_policy_spec(obs_dim, box_.dim(), config_.hidden)),
       actor_target_(actor_.spec()),
       actor_opt_(actor_.num_params(), {.lr = config_.actor_lr}),

@@ -7,7 +7,6 @@
 // cql.weight > 0 every critic also carries CQL(H)'s conservative penalty (CQL(TD3+BC) with bc_alpha): its proposals
 // are uniform over the box and π(s) and π(s') with Gaussian noise of the target smoothing's std, all at s.
 
-#include <chrono>
 #include <vector>
 
 #include "common/action_box.h"
@@ -36,7 +35,6 @@ struct Td3Config {
   CqlConfig cql;              // conservative penalty on the critics; weight 0 = none
   EsConfig es;
   int threads = 1;            // learner threads (critics and layer products are shared); any count, same bits
-  std::chrono::microseconds idle_spin = nn::ThreadPool::kDefaultIdleSpin;  // an idle thread's spin before it blocks
 };
 
 class Td3 final : public Agent {
