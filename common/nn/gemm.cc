@@ -91,6 +91,19 @@ EIGEN_ALWAYS_INLINE void store(const Epilogue& ep, const P& acc, float* c_ij, In
   std::copy_n(out, std::min<Index>(valid, kSize<P>), c_ij);  // the min: GCC 12 cannot see valid < the packet size
 }
 
+// Where registers are left over (a tile of fewer than kTileCols columns), GCC folds the loads of A into the
+// multiply-adds, loading each packet once per column: a 4-column product took 4.1 µs instead of 3.0. An empty asm
+// that takes the packets as register operands keeps each one loaded once.
+template <int kMv>
+EIGEN_ALWAYS_INLINE void keep_in_registers(Packet (&av)[kMv]) {
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+  if constexpr (kMv == 1) __asm__("" : "+v"(av[0]));
+  if constexpr (kMv == 2) __asm__("" : "+v"(av[0]), "+v"(av[1]));
+  if constexpr (kMv == 3) __asm__("" : "+v"(av[0]), "+v"(av[1]), "+v"(av[2]));
+  if constexpr (kMv == 4) __asm__("" : "+v"(av[0]), "+v"(av[1]), "+v"(av[2]), "+v"(av[3]));
+#endif
+}
+
 // C(i0 + [0, rows), j0 + [0, cols)) ← epilogue(Σ_p A(·, p) B(p, ·)), with A(i0 + r, p) at a[r + p * a_step] and
 // B(p, j0 + t) at b[p * b_step + t * b_col]. rows ≤ kMv packets, cols ≤ kCols; missing columns repeat the last
 // one, so that every load stays inside B. Each element is one multiply-add chain over p = 0, 1, …, k − 1.
@@ -125,6 +138,7 @@ EIGEN_ALWAYS_INLINE void tile(const Epilogue& ep, Index k, const float* a, Index
     }
     Packet av[kMv];
     for (int v = 0; v < kMv; ++v) av[v] = ploadu<Packet>(a + v * kPacketSize);
+    keep_in_registers(av);
     for (int t = 0; t < kCols; ++t) {
       const Packet bt = pset1<Packet>(b[offset[t]]);
       for (int v = 0; v < kMv; ++v) acc[t][v] = pmadd(av[v], bt, acc[t][v]);
@@ -456,7 +470,7 @@ Gemm::Gemm(Op op, Index m, Index n, Index k) : op_(op), m_(m), n_(n), k_(k) {
   // columns take the vector path below, or Eigen's matrix-vector one.
   blocked_ = (m > kDotMaxRows || (op == Op::kNT && m >= 2)) && n >= kTileCols / 2;
   // One or two columns (acting, for one env or two) column by column on a taller register panel, in the blocked
-  // kernel's arithmetic.
+  // kernel's arithmetic; two take the tiles instead where the acting packets are full (run).
   vector_ = op == Op::kNN && n >= 1 && n < kTileCols / 2 && m > kDotMaxRows;
   // Otherwise the same dispatch as Eigen's: tiny products go coefficient-wise and vector-shaped ones to GEMV.
   packed_ = !dot_ && !blocked_ && !vector_ && m > 0 && n > 0 && k > 0 && m != 1 && n != 1 &&
@@ -472,7 +486,10 @@ Gemm::Gemm(Op op, Index m, Index n, Index k) : op_(op), m_(m), n_(n), k_(k) {
 
 Index Gemm::workspace_size() const {
   if (dot_) return op_ == Op::kNN ? padded(m_ * k_) : 0;  // A's rows, packed contiguous
-  if (blocked_) return (op_ == Op::kTN ? (m_ + kPacketSize - 1) / kPacketSize * kPacketSize : kPanelRows) * k_;
+  // Two columns may take the tiles (run).
+  if (blocked_ || (vector_ && n_ == 2)) {
+    return (op_ == Op::kTN ? (m_ + kPacketSize - 1) / kPacketSize * kPacketSize : kPanelRows) * k_;
+  }
   return packed_ ? padded(lhs_block_) + rhs_block_ : 0;
 }
 
@@ -492,7 +509,9 @@ void Gemm::run(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>
     throw std::invalid_argument("Gemm::run: workspace is not aligned to EIGEN_MAX_ALIGN_BYTES");
   }
 #endif
-  if (vector_) {
+  // Two columns on full packets take the tiles, which read A once for both: 2.4 µs instead of 3.1 for a 256-256
+  // layer. On narrow packets each column's pass is still the faster.
+  if (vector_ && (n_ == 1 || acting_packets() == ActingPackets::kNarrow)) {
     if (part == 0) run_vector(a, b, c, ep);  // at depth 0 the chains are empty: the epilogue of zero
     return;
   }
@@ -500,7 +519,7 @@ void Gemm::run(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>
     run_dots(a, b, c, ep, workspace, split(n_, kDotCols, part, parts));
     return;
   }
-  if (!blocked_) {
+  if (!blocked_ && !vector_) {
     if (part == 0) run_eigen(a, b, c, ep, workspace);
     return;
   }

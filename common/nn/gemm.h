@@ -2,17 +2,17 @@
 // Matrix products for the MLP's hot loop, C (m × n) ← op(A) · op(B) with a fused element-wise tail, float32 and
 // column-major, that never touch the heap once planned.
 //
-// Products of more than 8 rows run on our own register-tiled kernel, written with Eigen's packet primitives
-// (AVX-512 here; AVX, SSE or NEON where that is what the build targets). It computes every element of C as one
-// chain of multiply-adds in k order, the same in every tile, and splits work between threads by columns, or by
-// whole packets of rows: so the bits of a result never depend on how many threads shared it. A one- or two-column
-// product (an actor acting for one env or two) runs the same chains on a taller register panel of packets at most
-// 256 bits wide where 512-bit arithmetic would slow the physics after it (acting_packets below), so its bits are
-// those of that column in any batch. An actor's output layer, of 2 to 8 rows, is dot products of A's rows with B's
-// columns at any batch, split by columns: the same bits for one column as in a batch, too. A weight gradient of so few
-// rows takes the tiles. Smaller products (one row: a critic's output layer) go to Eigen's kernels, driven with
-// caller-owned packing buffers (Eigen's own GEMM mallocs them on every call past EIGEN_STACK_ALLOCATION_LIMIT), on
-// one thread.
+// Products of more than 8 rows run on our own register-tiled kernel, written with Eigen's packet primitives (AVX-512
+// here; AVX, SSE or NEON where that is what the build targets). It computes every element of C as one chain of
+// multiply-adds in k order, the same in every tile, and splits work between threads by columns, or by whole packets of
+// rows: so the bits of a result never depend on how many threads shared it. A one-column product (an actor acting for
+// one env) runs the same chains on a taller register panel, of packets at most 256 bits wide where 512-bit arithmetic
+// would slow the physics after it (acting_packets below), so its bits are those of that column in any batch; a
+// two-column one too on such packets, and on the tiles otherwise. An actor's output layer, of 2 to 8 rows, is dot
+// products of A's rows with B's columns at any batch, split by columns: the same bits for one column as in a batch,
+// too. A weight gradient of so few rows takes the tiles. Smaller products (one row: a critic's output layer) go to
+// Eigen's kernels, driven with caller-owned packing buffers (Eigen's own GEMM mallocs them on every call past
+// EIGEN_STACK_ALLOCATION_LIMIT), on one thread.
 
 #include <Eigen/Core>
 

@@ -125,11 +125,11 @@ TEST(Gemm, PartsCoverTheProductAndGiveTheSameBits) {
   }
 }
 
-// A batch of one or two (an actor acting) runs the vector kernel, on full or narrow packets (acting_packets), and
-// one of three or four the blocked kernel's narrow tiles; each gets the bits the blocked kernel gives those columns
-// in a larger batch: so an action never depends on how many observations were evaluated with it. An actor's output
-// layer, narrower than a packet, takes the dot products at any batch, with the same guarantee. Every activation's
-// forward tail is covered: ELU's differs between widths.
+// A batch of one (an actor acting) runs the vector kernel, on full or narrow packets (acting_packets), one of two the
+// vector kernel on narrow packets and the tiles on full ones, and one of three or four the blocked kernel's narrow
+// tiles; each gets the bits the blocked kernel gives those columns in a larger batch: so an action never depends on how
+// many observations were evaluated with it. An actor's output layer, narrower than a packet, takes the dot products at
+// any batch, with the same guarantee. Every activation's forward tail is covered: ELU's differs between widths.
 TEST(Gemm, UpToFourColumnsGetTheBitsOfTheSameColumnsInABatch) {
   const ActingPackets cpu_default = acting_packets();
   for (const ActingPackets width : {ActingPackets::kFull, ActingPackets::kNarrow}) {
