@@ -401,10 +401,11 @@ void dot_columns(const Epilogue& ep, const float* a, Index a_row, const float* b
 
 // to[i * k + p] = A(i, p) for the rows of a column-major A of at most kDotMaxRows rows: blocks of a narrow packet's
 // width in columns and rows go through registers, transposed, read by masked loads, which never touch the rows
-// past the last (no store writes them either): 1.6x faster than element by element at one column.
+// past the last (no store writes them either): 1.6x faster than element by element at one column. A template, so
+// that where P has no masked loads (SSE, NEON) their branch is discarded, not compiled.
+template <typename P>
 void pack_rows(const float* a, Index lda, Index m, Index k, float* to) {
   using namespace Eigen::internal;
-  using P = detail::NarrowPacket;
   constexpr int kWidth = kSize<P>;
   Index p0 = 0;
   if constexpr (kMaskedLoads<P>) {
@@ -560,7 +561,7 @@ void Gemm::run_dots(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Ma
   const float* rows = a.data();
   Index row_stride = a.outerStride();
   if (op_ == Op::kNN) {
-    pack_rows(a.data(), a.outerStride(), m_, k_, workspace);
+    pack_rows<detail::NarrowPacket>(a.data(), a.outerStride(), m_, k_, workspace);
     rows = workspace;
     row_stride = k_;
   }
