@@ -69,7 +69,8 @@ class ChecksummingInBuf : public std::streambuf {
   }
   std::streamsize xsgetn(char* data, std::streamsize n) override {
     const std::streamsize buffered = std::min<std::streamsize>(n, egptr() - gptr());
-    std::memcpy(data, gptr(), static_cast<size_t>(buffered));
+    // Before the first fill the get area is null, and memcpy from null is undefined even for 0 bytes.
+    if (buffered > 0) std::memcpy(data, gptr(), static_cast<size_t>(buffered));
     gbump(static_cast<int>(buffered));
     const auto wanted = static_cast<std::streamsize>(std::min<uint64_t>(static_cast<uint64_t>(n - buffered), unread_));
     const std::streamsize direct = wanted > 0 ? from_->sgetn(data + buffered, wanted) : 0;
