@@ -487,7 +487,7 @@ Gemm::Gemm(Op op, Index m, Index n, Index k) : op_(op), m_(m), n_(n), k_(k) {
 
 Index Gemm::workspace_size() const {
   if (dot_) return op_ == Op::kNN ? padded(m_ * k_) : 0;  // A's rows, packed contiguous
-  // Two columns may take the tiles (run).
+  // Two columns may take the tiles, by the acting packets of the moment.
   if (blocked_ || (vector_ && n_ == 2)) {
     return (op_ == Op::kTN ? (m_ + kPacketSize - 1) / kPacketSize * kPacketSize : kPanelRows) * k_;
   }
@@ -510,9 +510,8 @@ void Gemm::run(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>
     throw std::invalid_argument("Gemm::run: workspace is not aligned to EIGEN_MAX_ALIGN_BYTES");
   }
 #endif
-  // Two columns on full packets take the tiles, which read A once for both: 2.4 µs instead of 3.1 for a 256-256
-  // layer. On narrow packets each column's pass is still the faster.
-  if (vector_ && (n_ == 1 || acting_packets() == ActingPackets::kNarrow)) {
+  const bool tiles = blocked_ || two_column_tiles();
+  if (vector_ && !tiles) {
     if (part == 0) run_vector(a, b, c, ep);  // at depth 0 the chains are empty: the epilogue of zero
     return;
   }
@@ -520,7 +519,7 @@ void Gemm::run(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>
     run_dots(a, b, c, ep, workspace, split(n_, kDotCols, part, parts));
     return;
   }
-  if (!blocked_ && !vector_) {
+  if (!tiles) {
     if (part == 0) run_eigen(a, b, c, ep, workspace);
     return;
   }
@@ -541,6 +540,12 @@ void Gemm::run(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>
   float* const cd = c.data();
   const Index ldc = c.outerStride();
   with_kind(ep.kind, [&]<Kind kKind>() { blocked<kKind>(ep, o, rows, cols, k_, cd, ldc, workspace); });
+}
+
+// Two columns on full packets take the tiles, which read A once for both: 2.4 µs instead of 3.1 for a 256-256 layer.
+// On narrow packets each column's pass is still the faster.
+bool Gemm::two_column_tiles() const {
+  return vector_ && n_ == 2 && acting_packets() == ActingPackets::kFull;
 }
 
 void Gemm::run_vector(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,

@@ -84,6 +84,7 @@ class Gemm {
  private:
   // Keeps the rhs packing buffer on the same alignment as the start of the workspace.
   static Eigen::Index padded(Eigen::Index floats) { return (floats + 15) / 16 * 16; }
+  bool two_column_tiles() const;
   void run_vector(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
                   const Epilogue& ep) const;
   // The columns `cols` of C by the dot products; workspace holds A's rows for an NN product.
