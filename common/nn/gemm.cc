@@ -464,9 +464,14 @@ void set_acting_packets(ActingPackets packets) { g_acting_packets.store(packets,
 Gemm::Gemm(Op op, Index m, Index n, Index k) : op_(op), m_(m), n_(n), k_(k) {
   if (m < 0 || n < 0 || k < 0) throw std::invalid_argument("Gemm: negative dimension");
   // Two to eight rows (an actor's output layer) take the dot products wherever op(A)'s rows read contiguously,
-  // whatever the number of columns; a weight gradient's (A·Bᵀ: B's rows are strided) take the tiles. One row (a
-  // critic's output layer) is Eigen's matrix-vector product: 1.4x faster than the dot products there.
+  // whatever the number of columns; a weight gradient's (A·Bᵀ: B's rows are strided) take the tiles, or their
+  // transpose (below). One row (a critic's output layer) is Eigen's matrix-vector product: 1.4x faster than the dot
+  // products there.
   dot_ = m >= 2 && m <= kDotMaxRows && n >= 1 && op != Op::kNT;
+  // Few rows of a weight gradient, not whole packets or a single one, waste the tiles' lanes; the transpose's rows
+  // fill them: 3 × 256 over a batch of 256 takes 2.9 µs instead of 15.2, 17 × 256 10.8 instead of 22.8. Whole packets
+  // from two on (32 or 48 rows) run as fast either way. Only the plain epilogues take it (run).
+  transposed_ = op == Op::kNT && m >= 2 && m < n && (m <= kPacketSize || (m < kPanelRows && m % kPacketSize != 0));
   // From three columns on, the tiles (4 or 2 wide at a block's edge) read A once for all of them; one or two
   // columns take the vector path below, or Eigen's matrix-vector one.
   blocked_ = (m > kDotMaxRows || (op == Op::kNT && m >= 2)) && n >= kTileCols / 2;
@@ -486,6 +491,7 @@ Gemm::Gemm(Op op, Index m, Index n, Index k) : op_(op), m_(m), n_(n), k_(k) {
 }
 
 Index Gemm::workspace_size() const {
+  if (transposed_) return padded(n_ * m_) + kPanelRows * k_;  // B·Aᵀ, and a panel of B's rows packed
   if (dot_) return op_ == Op::kNN ? padded(m_ * k_) : 0;  // A's rows, packed contiguous
   // Two columns may take the tiles, by the acting packets of the moment.
   if (blocked_ || (vector_ && n_ == 2)) {
@@ -510,6 +516,11 @@ void Gemm::run(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>
     throw std::invalid_argument("Gemm::run: workspace is not aligned to EIGEN_MAX_ALIGN_BYTES");
   }
 #endif
+  if (transposed_ && (ep.kind == Kind::kAssign || ep.kind == Kind::kAccumulate)) {
+    // C's columns are the transpose's rows: shared by whole packets, as the tiles share rows.
+    run_transposed(a, b, c, ep.kind == Kind::kAccumulate, workspace, split(n_, kPacketSize, part, parts));
+    return;
+  }
   const bool tiles = blocked_ || two_column_tiles();
   if (vector_ && !tiles) {
     if (part == 0) run_vector(a, b, c, ep);  // at depth 0 the chains are empty: the epilogue of zero
@@ -546,6 +557,20 @@ void Gemm::run(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>
 // On narrow packets each column's pass is still the faster.
 bool Gemm::two_column_tiles() const {
   return vector_ && n_ == 2 && acting_packets() == ActingPackets::kFull;
+}
+
+void Gemm::run_transposed(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
+                          bool accumulate, float* workspace, Range cols) const {
+  if (cols.size() == 0) return;
+  // (B·Aᵀ)(j, i) = Σ_p B(j, p) A(i, p): B's rows are read in place, A(i, p) is broadcast.
+  const Operands o{
+      .a = b.data(), .a_row = 1, .a_col = b.outerStride(), .b = a.data(), .b_step = a.outerStride(), .b_col = 1};
+  float* const bat = workspace;  // n × m, column-major
+  blocked<Kind::kAssign>(Epilogue::assign(), o, cols, Range{0, m_}, k_, bat, n_, workspace + padded(n_ * m_));
+  // The tiles' kAccumulate adds the old entry to the chain's sum, as this does.
+  for (Index j = cols.begin; j < cols.end; ++j) {
+    for (Index i = 0; i < m_; ++i) c(i, j) = accumulate ? c(i, j) + bat[j + i * n_] : bat[j + i * n_];
+  }
 }
 
 void Gemm::run_vector(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,

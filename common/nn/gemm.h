@@ -10,7 +10,9 @@
 // would slow the physics after it (acting_packets below), so its bits are those of that column in any batch; a
 // two-column one too on such packets, and on the tiles otherwise. An actor's output layer, of 2 to 8 rows, is dot
 // products of A's rows with B's columns at any batch, split by columns: the same bits for one column as in a batch,
-// too. A weight gradient of so few rows takes the tiles. Smaller products (one row: a critic's output layer) go to
+// too. A weight gradient of few rows (A·Bᵀ, fewer rows than columns, the rows not whole packets) is computed as its
+// transpose B·Aᵀ on the tiles, whose packets are then full, and transposed into C: the same multiply-adds with their
+// factors swapped, so the same bits. Smaller products (one row: a critic's output layer) go to
 // Eigen's kernels, driven with caller-owned packing buffers (Eigen's own GEMM mallocs them on every call past
 // EIGEN_STACK_ALLOCATION_LIMIT), on one thread.
 
@@ -85,6 +87,9 @@ class Gemm {
   // Keeps the rhs packing buffer on the same alignment as the start of the workspace.
   static Eigen::Index padded(Eigen::Index floats) { return (floats + 15) / 16 * 16; }
   bool two_column_tiles() const;
+  // C = or += (B·Aᵀ)ᵀ, for the columns `cols` of C; workspace holds B·Aᵀ and the tiles' packing.
+  void run_transposed(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
+                      bool accumulate, float* workspace, Range cols) const;
   void run_vector(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>& b, Eigen::Ref<Matrix> c,
                   const Epilogue& ep) const;
   // The columns `cols` of C by the dot products; workspace holds A's rows for an NN product.
@@ -98,8 +103,9 @@ class Gemm {
   // Our kernel; otherwise Eigen's, packed (with the blocking below) or, where Eigen would take its matrix-vector
   // or coefficient-wise path, which allocates nothing anyway, not.
   bool blocked_ = false;
-  bool vector_ = false;  // a one- or two-column NN product: our kernel's arithmetic on a taller register panel
-  bool dot_ = false;     // fewer rows than a tile's packet panel, as dot products (run_dots)
+  bool vector_ = false;      // a one- or two-column NN product: our kernel's arithmetic on a taller register panel
+  bool dot_ = false;         // fewer rows than a tile's packet panel, as dot products (run_dots)
+  bool transposed_ = false;  // a weight gradient of few rows, as its transpose (run_transposed)
   bool packed_ = false;
   Eigen::Index mc_ = 0, nc_ = 0, kc_ = 0;
   Eigen::Index lhs_block_ = 0, rhs_block_ = 0;

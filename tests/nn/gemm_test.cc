@@ -125,6 +125,35 @@ TEST(Gemm, PartsCoverTheProductAndGiveTheSameBits) {
   }
 }
 
+// A weight gradient of few rows (A·Bᵀ: an actor's output layer) is computed as its transpose on full packets; its
+// bits are those the tiles give it directly, which a product with an epilogue of its own still runs on (the identity's
+// gradient multiplies by one), for any share of the parts; accumulating adds the old entry to them.
+TEST(Gemm, AWeightGradientOfFewRowsGetsTheTilesBits) {
+  Rng rng(23);
+  const Shape shapes[] = {{2, 256, 256},  {3, 256, 256},  {6, 256, 37}, {8, 64, 256}, {16, 256, 256},
+                          {17, 256, 256}, {34, 257, 100}, {40, 300, 1}, {3, 4, 5},    {12, 13, 263}};
+  for (const Shape& s : shapes) {
+    const Product p = random_product(rng, Gemm::Op::kNT, s);
+    const Gemm gemm(Gemm::Op::kNT, s.m, s.n, s.k);
+    Vector workspace(gemm.workspace_size());
+    const Matrix ones = Matrix::Ones(s.m, s.n);
+    Matrix tiles(s.m, s.n);
+    gemm.run(p.a, p.b, tiles, Epilogue::activation_grad(Activation::kIdentity, ones), workspace.data());
+    EXPECT_LT((tiles.cast<double>() - p.ab).cwiseAbs().maxCoeff(), tolerance(s)) << "m=" << s.m << " n=" << s.n;
+    const Matrix before = random_matrix(rng, s.m, s.n);
+    const Matrix sum = (before.array() + tiles.array()).matrix();
+    for (int parts : {1, 2, 3, 8}) {
+      Matrix assigned = Matrix::Constant(s.m, s.n, std::nanf("")), accumulated = before;
+      for (int part = 0; part < parts; ++part) {
+        gemm.run(p.a, p.b, assigned, Epilogue::assign(), workspace.data(), part, parts);
+        gemm.run(p.a, p.b, accumulated, Epilogue::accumulate(), workspace.data(), part, parts);
+      }
+      EXPECT_TRUE((assigned.array() == tiles.array()).all()) << "m=" << s.m << " n=" << s.n << " parts " << parts;
+      EXPECT_TRUE((accumulated.array() == sum.array()).all()) << "m=" << s.m << " n=" << s.n << " parts " << parts;
+    }
+  }
+}
+
 // A batch of one (an actor acting) runs the vector kernel, on full or narrow packets (acting_packets), one of two the
 // vector kernel on narrow packets and the tiles on full ones, and one of three or four the blocked kernel's narrow
 // tiles; each gets the bits the blocked kernel gives those columns in a larger batch: so an action never depends on how
@@ -170,13 +199,15 @@ TEST(Gemm, UpToFourColumnsGetTheBitsOfTheSameColumnsInABatch) {
   set_acting_packets(cpu_default);
 }
 
-// Scratch is what a path packs: the tiles a row panel, the dot products A's rows, the rest nothing.
+// Scratch is what a path packs: the tiles a row panel, the dot products A's rows, a transposed product itself, the
+// rest nothing.
 TEST(Gemm, WorkspaceIsWhatThePathPacks) {
   EXPECT_EQ(Gemm(Gemm::Op::kNN, 256, 1, 256).workspace_size(), 0);  // the vector path reads A in place
   EXPECT_EQ(Gemm(Gemm::Op::kTN, 3, 256, 256).workspace_size(), 0);  // Aᵀ's rows are A's columns
   EXPECT_GE(Gemm(Gemm::Op::kNN, 3, 256, 256).workspace_size(), 3 * 256);
-  EXPECT_EQ(Gemm(Gemm::Op::kNT, 1, 256, 256).workspace_size(), 0);  // Eigen's matrix-vector product
-  EXPECT_EQ(Gemm(Gemm::Op::kNT, 3, 2, 5).workspace_size(), 0);      // Eigen's coefficient-wise one
+  EXPECT_GE(Gemm(Gemm::Op::kNT, 3, 256, 256).workspace_size(), 3 * 256);  // the transpose, B·Aᵀ
+  EXPECT_EQ(Gemm(Gemm::Op::kNT, 1, 256, 256).workspace_size(), 0);        // Eigen's matrix-vector product
+  EXPECT_EQ(Gemm(Gemm::Op::kNT, 3, 2, 5).workspace_size(), 0);            // Eigen's coefficient-wise one
   EXPECT_GT(Gemm(Gemm::Op::kNN, 256, 256, 256).workspace_size(), 0);
 }
 
