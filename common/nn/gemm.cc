@@ -91,6 +91,28 @@ EIGEN_ALWAYS_INLINE void store(const Epilogue& ep, const P& acc, float* c_ij, In
   std::copy_n(out, std::min<Index>(valid, kSize<P>), c_ij);  // the min: GCC 12 cannot see valid < the packet size
 }
 
+// Stores a whole tile (every row and column of it in C) through the epilogue in straight-line code, the accumulators
+// in registers, with the activation kAct known here: the loop in tile() spilled them and branched on each packet,
+// which cost a first layer's product (depth 11–23) a sixth to a quarter of its time. The same operations as finish().
+template <int kMv, Kind kKind, int kCols, Activation kAct>
+EIGEN_ALWAYS_INLINE void store_whole(const Epilogue& ep, const Packet (&acc)[kCols][kMv], float* c, Index ldc, Index i0,
+                                     Index j0) {
+  using namespace Eigen::internal;
+#pragma GCC unroll 8
+  for (int t = 0; t < kCols; ++t) {
+#pragma GCC unroll 4
+    for (int v = 0; v < kMv; ++v) {
+      float* c_tv = c + v * kPacketSize + t * ldc;
+      const float* aux = aux_at<kKind>(ep, c_tv, i0 + v * kPacketSize, j0 + t);
+      Packet out = acc[t][v];
+      if constexpr (kKind == Kind::kAccumulate) out = padd(ploadu<Packet>(aux), out);
+      if constexpr (kKind == Kind::kBiasActivation) out = detail::activate(kAct, padd(out, ploadu<Packet>(aux)));
+      if constexpr (kKind == Kind::kActivationGrad) out = detail::activation_grad(kAct, ploadu<Packet>(aux), out);
+      pstoreu(c_tv, out);
+    }
+  }
+}
+
 // Where registers are left over (a tile of fewer than kTileCols columns), GCC folds the loads of A into the
 // multiply-adds, loading each packet once per column: a 4-column product took 4.1 µs instead of 3.0. An empty asm
 // that takes the packets as register operands keeps each one loaded once.
@@ -142,6 +164,18 @@ EIGEN_ALWAYS_INLINE void tile(const Epilogue& ep, Index k, const float* a, Index
     for (int t = 0; t < kCols; ++t) {
       const Packet bt = pset1<Packet>(b[offset[t]]);
       for (int v = 0; v < kMv; ++v) acc[t][v] = pmadd(av[v], bt, acc[t][v]);
+    }
+  }
+  if (cols == kCols && rows == kMv * kPacketSize) {
+    // No activation, or ReLU (the hidden layers'), in line; the others (tanh, ELU) through the loop below.
+    const bool none = kKind == Kind::kAssign || kKind == Kind::kAccumulate || ep.activation == Activation::kIdentity;
+    if (none) {
+      store_whole<kMv, kKind, kCols, Activation::kIdentity>(ep, acc, c, ldc, i0, j0);
+      return;
+    }
+    if (ep.activation == Activation::kRelu) {
+      store_whole<kMv, kKind, kCols, Activation::kRelu>(ep, acc, c, ldc, i0, j0);
+      return;
     }
   }
   for (int t = 0; t < kCols; ++t) {

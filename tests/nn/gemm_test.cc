@@ -92,10 +92,20 @@ TEST(Gemm, EpiloguesFuseTheLayerTails) {
       const Eigen::MatrixXd relu = (p.ab.colwise() + bias.cast<double>()).cwiseMax(0.0);
       EXPECT_LT((c.cast<double>() - relu).cwiseAbs().maxCoeff(), tolerance(s)) << "bias+relu m=" << s.m;
 
+      gemm.run(p.a, p.b, c, Epilogue::bias_activation(Activation::kIdentity, bias.data()), workspace.data());
+      const Eigen::MatrixXd biased = p.ab.colwise() + bias.cast<double>();
+      EXPECT_LT((c.cast<double>() - biased).cwiseAbs().maxCoeff(), tolerance(s)) << "bias m=" << s.m;
+
       const Matrix post = random_matrix(rng, s.m, s.n, -0.9, 0.9);
       gemm.run(p.a, p.b, c, Epilogue::activation_grad(Activation::kTanh, post), workspace.data());
       const Eigen::MatrixXd grad = p.ab.array() * (1.0 - post.cast<double>().array().square());
       EXPECT_LT((c.cast<double>() - grad).cwiseAbs().maxCoeff(), tolerance(s)) << "tanh grad m=" << s.m;
+
+      // A ReLU's post-activation: zero where the unit was off, which passes no gradient.
+      const Matrix relu_post = post.cwiseMax(0.0f);
+      gemm.run(p.a, p.b, c, Epilogue::activation_grad(Activation::kRelu, relu_post), workspace.data());
+      const Eigen::MatrixXd relu_grad = (relu_post.array() > 0.0f).cast<double>() * p.ab.array();
+      EXPECT_LT((c.cast<double>() - relu_grad).cwiseAbs().maxCoeff(), tolerance(s)) << "relu grad m=" << s.m;
     }
   }
 }
