@@ -27,6 +27,8 @@ using Kind = Epilogue::Kind;
 constexpr int kPanel = EIGEN_ARCH_DEFAULT_NUMBER_OF_REGISTERS >= 32 ? 4 : 2;
 constexpr int kTileCols = 6;
 constexpr Index kPanelRows = kPanel * kPacketSize;
+// The depth a tiled product takes in one pass; a longer one goes in blocks of it (Gemm::run).
+constexpr Index kDepthBlock = 512;
 
 template <typename P>
 constexpr int kSize = Eigen::internal::unpacket_traits<P>::size;
@@ -91,6 +93,14 @@ EIGEN_ALWAYS_INLINE void store(const Epilogue& ep, const P& acc, float* c_ij, In
   std::copy_n(out, std::min<Index>(valid, kSize<P>), c_ij);  // the min: GCC 12 cannot see valid < the packet size
 }
 
+// The first `valid` rows of one packet of C, the rest zero: a chain's sum so far, as store() left it.
+EIGEN_ALWAYS_INLINE Packet load(const float* c_ij, Index valid) {
+  if (valid >= kPacketSize) return Eigen::internal::ploadu<Packet>(c_ij);
+  alignas(EIGEN_MAX_ALIGN_BYTES) float in[kPacketSize] = {};
+  std::copy(c_ij, c_ij + valid, in);
+  return Eigen::internal::pload<Packet>(in);
+}
+
 // Stores a whole tile (every row and column of it in C) through the epilogue in straight-line code, the accumulators
 // in registers, with the activation kAct known here: the loop in tile() spilled them and branched on each packet,
 // which cost a first layer's product (depth 11–23) a sixth to a quarter of its time. The same operations as finish().
@@ -135,7 +145,7 @@ EIGEN_ALWAYS_INLINE void keep_in_registers(Packet (&av)[kMv]) {
 // enough ahead for them. So the tile asks for its C's lines (and the post-activation's) before its multiply-adds,
 // and, unless a_next is null, for kMv packets of rows at a_next, laid out as A (the next row panel's A, read in
 // place), a tile ahead of their use, into L2.
-template <int kMv, Kind kKind, int kCols>
+template <int kMv, Kind kKind, int kCols, bool kResume>
 EIGEN_ALWAYS_INLINE void tile(const Epilogue& ep, Index k, const float* a, Index a_step, const float* a_next,
                               const float* b, Index b_step, Index b_col, float* c, Index ldc, Index i0, Index j0,
                               Index rows, Index cols) {
@@ -153,6 +163,10 @@ EIGEN_ALWAYS_INLINE void tile(const Epilogue& ep, Index k, const float* a, Index
   Packet acc[kCols][kMv];
   for (int t = 0; t < kCols; ++t)
     for (int v = 0; v < kMv; ++v) acc[t][v] = pset1<Packet>(0.0f);
+  if constexpr (kResume) {
+    for (int t = 0; t < std::min<Index>(kCols, cols); ++t)
+      for (int v = 0; v < kMv; ++v) acc[t][v] = load(c + v * kPacketSize + t * ldc, rows - v * kPacketSize);
+  }
   for (Index p = 0; p < k; ++p, a += a_step, b += b_step) {
     if (a_next != nullptr) {
       for (int v = 0; v < kMv; ++v) __builtin_prefetch(a_next + v * kPacketSize, /*rw=*/0, /*locality=*/2);
@@ -235,7 +249,7 @@ struct PanelA {
   const float* next;
 };
 
-template <int kMv, Kind kKind>
+template <int kMv, Kind kKind, bool kResume>
 void panel_tile(const Epilogue& ep, Index k, const PanelA& pa, const Operands& o, float* c, Index ldc, Index i, Index j,
                 Index rows, Index cols) {
   const float *a = pa.data, *a_next = pa.next;
@@ -245,17 +259,18 @@ void panel_tile(const Epilogue& ep, Index k, const PanelA& pa, const Operands& o
   // A block's last columns, and products of 3 or 4 columns (an actor acting for 4 envs), on a tile just wide enough,
   // rather than the full one computing repeats of their last column.
   if (cols > kTileCols - 2) {
-    tile<kMv, kKind, kTileCols>(ep, k, a, a_step, a_next, b, o.b_step, o.b_col, c_ij, ldc, i, j, rows, cols);
+    tile<kMv, kKind, kTileCols, kResume>(ep, k, a, a_step, a_next, b, o.b_step, o.b_col, c_ij, ldc, i, j, rows, cols);
   } else if (cols > 2) {
-    tile<kMv, kKind, kTileCols - 2>(ep, k, a, a_step, a_next, b, o.b_step, o.b_col, c_ij, ldc, i, j, rows, cols);
+    tile<kMv, kKind, kTileCols - 2, kResume>(ep, k, a, a_step, a_next, b, o.b_step, o.b_col, c_ij, ldc, i, j, rows,
+                                             cols);
   } else {
-    tile<kMv, kKind, 2>(ep, k, a, a_step, a_next, b, o.b_step, o.b_col, c_ij, ldc, i, j, rows, cols);
+    tile<kMv, kKind, 2, kResume>(ep, k, a, a_step, a_next, b, o.b_step, o.b_col, c_ij, ldc, i, j, rows, cols);
   }
 }
 
 // The block rows × cols of C. Row panels are packed where A's rows are not contiguous (a transposed A) or would
 // be read past their end (a partial last packet); otherwise A is read in place.
-template <Kind kKind>
+template <Kind kKind, bool kResume = false>
 void blocked(const Epilogue& ep, const Operands& o, Range rows, Range cols, Index k, float* c, Index ldc,
              float* workspace) {
   const bool pack_all = o.a_row != 1;
@@ -279,16 +294,16 @@ void blocked(const Epilogue& ep, const Operands& o, Range rows, Range cols, Inde
       }
       switch (mv) {
         case 1:
-          panel_tile<1, kKind>(ep, k, pa, o, c, ldc, i, j, panel_rows, tile_cols);
+          panel_tile<1, kKind, kResume>(ep, k, pa, o, c, ldc, i, j, panel_rows, tile_cols);
           break;
         case 2:
-          panel_tile<2, kKind>(ep, k, pa, o, c, ldc, i, j, panel_rows, tile_cols);
+          panel_tile<2, kKind, kResume>(ep, k, pa, o, c, ldc, i, j, panel_rows, tile_cols);
           break;
         case 3:
-          if constexpr (kPanel >= 3) panel_tile<3, kKind>(ep, k, pa, o, c, ldc, i, j, panel_rows, tile_cols);
+          if constexpr (kPanel >= 3) panel_tile<3, kKind, kResume>(ep, k, pa, o, c, ldc, i, j, panel_rows, tile_cols);
           break;
         case 4:
-          if constexpr (kPanel >= 4) panel_tile<4, kKind>(ep, k, pa, o, c, ldc, i, j, panel_rows, tile_cols);
+          if constexpr (kPanel >= 4) panel_tile<4, kKind, kResume>(ep, k, pa, o, c, ldc, i, j, panel_rows, tile_cols);
           break;
       }
     }
@@ -584,7 +599,28 @@ void Gemm::run(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>
                    .b_col = tb ? 1 : b.outerStride()};
   float* const cd = c.data();
   const Index ldc = c.outerStride();
-  with_kind(ep.kind, [&]<Kind kKind>() { blocked<kKind>(ep, o, rows, cols, k_, cd, ldc, workspace); });
+  with_kind(ep.kind, [&]<Kind kKind>() {
+    // A long depth (a weight gradient over CQL's 7680 proposals) in blocks, so that A's block stays in L2 for every
+    // column tile. Each chain runs on from the block before: its sum so far is stored to C and loaded back, exactly,
+    // so the bits are those of one pass. Accumulating into C needs C's old entries to the end, so it takes one pass.
+    const Index depth = kKind == Kind::kAccumulate ? k_ : kDepthBlock;
+    Index p0 = 0;
+    do {
+      const Index kb = std::min(depth, k_ - p0);
+      const Operands at{.a = o.a + p0 * o.a_col,
+                        .a_row = o.a_row,
+                        .a_col = o.a_col,
+                        .b = o.b + p0 * o.b_step,
+                        .b_step = o.b_step,
+                        .b_col = o.b_col};
+      const bool last = p0 + kb == k_;
+      if (p0 == 0 && last) blocked<kKind>(ep, at, rows, cols, kb, cd, ldc, workspace);
+      else if (p0 == 0) blocked<Kind::kAssign>(Epilogue::assign(), at, rows, cols, kb, cd, ldc, workspace);
+      else if (!last) blocked<Kind::kAssign, true>(Epilogue::assign(), at, rows, cols, kb, cd, ldc, workspace);
+      else blocked<kKind, true>(ep, at, rows, cols, kb, cd, ldc, workspace);
+      p0 += kb;
+    } while (p0 < k_);
+  });
 }
 
 // Two columns on full packets take the tiles, which read A once for both: 2.4 µs instead of 3.1 for a 256-256 layer.

@@ -164,6 +164,37 @@ TEST(Gemm, AWeightGradientOfFewRowsGetsTheTilesBits) {
   }
 }
 
+// A long depth (a weight gradient over many samples) runs in blocks, each chain going on from its sum so far; its bits
+// are those of one pass, which accumulating into C still takes (0 + x is x).
+TEST(Gemm, ALongDepthInBlocksGetsTheBitsOfOnePass) {
+  Rng rng(24);
+  const Shape shapes[] = {{256, 256, 1300}, {64, 30, 1025}, {301, 7, 2048}, {17, 256, 600}};
+  for (Gemm::Op op : {Gemm::Op::kNN, Gemm::Op::kNT, Gemm::Op::kTN}) {
+    for (const Shape& s : shapes) {
+      const Product p = random_product(rng, op, s);
+      const Gemm gemm(op, s.m, s.n, s.k);
+      Vector workspace(gemm.workspace_size());
+      const Vector bias = random_matrix(rng, s.m, 1);
+      Matrix one_pass = Matrix::Zero(s.m, s.n);
+      gemm.run(p.a, p.b, one_pass, Epilogue::accumulate(), workspace.data());
+      EXPECT_LT((one_pass.cast<double>() - p.ab).cwiseAbs().maxCoeff(), tolerance(s)) << "m=" << s.m << " k=" << s.k;
+      const Matrix relu = (one_pass.colwise() + bias).cwiseMax(0.0f);
+      for (int parts : {1, 2, 3}) {
+        Matrix assigned = Matrix::Constant(s.m, s.n, std::nanf("")), activated = assigned;
+        for (int part = 0; part < parts; ++part) {
+          gemm.run(p.a, p.b, assigned, Epilogue::assign(), workspace.data(), part, parts);
+          gemm.run(p.a, p.b, activated, Epilogue::bias_activation(Activation::kRelu, bias.data()), workspace.data(),
+                   part, parts);
+        }
+        EXPECT_TRUE((assigned.array() == one_pass.array()).all())
+            << "op " << static_cast<int>(op) << " m=" << s.m << " n=" << s.n << " k=" << s.k << " parts " << parts;
+        EXPECT_TRUE((activated.array() == relu.array()).all())
+            << "op " << static_cast<int>(op) << " m=" << s.m << " n=" << s.n << " k=" << s.k << " parts " << parts;
+      }
+    }
+  }
+}
+
 // A batch of one (an actor acting) runs the vector kernel, on full or narrow packets (acting_packets), one of two the
 // vector kernel on narrow packets and the tiles on full ones, and one of three or four the blocked kernel's narrow
 // tiles; each gets the bits the blocked kernel gives those columns in a larger batch: so an action never depends on how
