@@ -55,18 +55,19 @@ EIGEN_ALWAYS_INLINE void with_kind(Kind kind, F&& f) {
   }
 }
 
-// The element-wise tail for one packet of rows of C; aux points at the packet's bias, post or old C entries.
+// The element-wise tail for one packet of rows of C, with activation f; aux points at the packet's bias, post or old C
+// entries.
 template <Kind kKind, typename P>
-EIGEN_ALWAYS_INLINE P finish(const Epilogue& ep, const P& acc, const float* aux) {
+EIGEN_ALWAYS_INLINE P finish(Activation f, const P& acc, const float* aux) {
   using namespace Eigen::internal;
   if constexpr (kKind == Kind::kAccumulate) return padd(ploadu<P>(aux), acc);
   if constexpr (kKind == Kind::kAssign) return acc;
   if constexpr (kKind == Kind::kBiasActivation) {
     // ReLU, the hidden layers' activation, in line: a call, as the others take, costs more than its one max.
     const P pre = padd(acc, ploadu<P>(aux));
-    return ep.activation == Activation::kRelu ? pmax(pre, pzero(pre)) : detail::activate(ep.activation, pre);
+    return f == Activation::kRelu ? pmax(pre, pzero(pre)) : detail::activate(f, pre);
   }
-  if constexpr (kKind == Kind::kActivationGrad) return detail::activation_grad(ep.activation, ploadu<P>(aux), acc);
+  if constexpr (kKind == Kind::kActivationGrad) return detail::activation_grad(f, ploadu<P>(aux), acc);
 }
 
 // Where finish reads for rows [i, i + packet) of column j of C (c_ij is that packet's address in C).
@@ -84,12 +85,12 @@ template <Kind kKind, typename P>
 EIGEN_ALWAYS_INLINE void store(const Epilogue& ep, const P& acc, float* c_ij, Index i, Index j, Index valid) {
   const float* aux = aux_at<kKind>(ep, c_ij, i, j);
   if (valid >= kSize<P>) {
-    Eigen::internal::pstoreu(c_ij, finish<kKind>(ep, acc, aux));
+    Eigen::internal::pstoreu(c_ij, finish<kKind>(ep.activation, acc, aux));
     return;
   }
   alignas(EIGEN_MAX_ALIGN_BYTES) float in[kSize<P>] = {}, out[kSize<P>];
   if (aux != nullptr) std::copy(aux, aux + valid, in);
-  Eigen::internal::pstore(out, finish<kKind>(ep, acc, in));
+  Eigen::internal::pstore(out, finish<kKind>(ep.activation, acc, in));
   std::copy_n(out, std::min<Index>(valid, kSize<P>), c_ij);  // the min: GCC 12 cannot see valid < the packet size
 }
 
@@ -97,13 +98,13 @@ EIGEN_ALWAYS_INLINE void store(const Epilogue& ep, const P& acc, float* c_ij, In
 EIGEN_ALWAYS_INLINE Packet load(const float* c_ij, Index valid) {
   if (valid >= kPacketSize) return Eigen::internal::ploadu<Packet>(c_ij);
   alignas(EIGEN_MAX_ALIGN_BYTES) float in[kPacketSize] = {};
-  std::copy(c_ij, c_ij + valid, in);
+  std::copy_n(c_ij, std::min<Index>(valid, kPacketSize), in);  // the min, as in store()
   return Eigen::internal::pload<Packet>(in);
 }
 
 // Stores a whole tile (every row and column of it in C) through the epilogue in straight-line code, the accumulators
 // in registers, with the activation kAct known here: the loop in tile() spilled them and branched on each packet,
-// which cost a first layer's product (depth 11–23) a sixth to a quarter of its time. The same operations as finish().
+// which cost a first layer's product (depth 11–23) a sixth to a quarter of its time.
 template <int kMv, Kind kKind, int kCols, Activation kAct>
 EIGEN_ALWAYS_INLINE void store_whole(const Epilogue& ep, const Packet (&acc)[kCols][kMv], float* c, Index ldc, Index i0,
                                      Index j0) {
@@ -113,12 +114,7 @@ EIGEN_ALWAYS_INLINE void store_whole(const Epilogue& ep, const Packet (&acc)[kCo
 #pragma GCC unroll 4
     for (int v = 0; v < kMv; ++v) {
       float* c_tv = c + v * kPacketSize + t * ldc;
-      const float* aux = aux_at<kKind>(ep, c_tv, i0 + v * kPacketSize, j0 + t);
-      Packet out = acc[t][v];
-      if constexpr (kKind == Kind::kAccumulate) out = padd(ploadu<Packet>(aux), out);
-      if constexpr (kKind == Kind::kBiasActivation) out = detail::activate(kAct, padd(out, ploadu<Packet>(aux)));
-      if constexpr (kKind == Kind::kActivationGrad) out = detail::activation_grad(kAct, ploadu<Packet>(aux), out);
-      pstoreu(c_tv, out);
+      pstoreu(c_tv, finish<kKind>(kAct, acc[t][v], aux_at<kKind>(ep, c_tv, i0 + v * kPacketSize, j0 + t)));
     }
   }
 }
