@@ -27,7 +27,7 @@ using Kind = Epilogue::Kind;
 constexpr int kPanel = EIGEN_ARCH_DEFAULT_NUMBER_OF_REGISTERS >= 32 ? 4 : 2;
 constexpr int kTileCols = 6;
 constexpr Index kPanelRows = kPanel * kPacketSize;
-// The depth a tiled product takes in one pass; a longer one goes in blocks of it (Gemm::run).
+// The depth a tiled product takes in one pass; a longer one goes in blocks of it (blocked_in_depth).
 constexpr Index kDepthBlock = 512;
 
 template <typename P>
@@ -304,6 +304,32 @@ void blocked(const Epilogue& ep, const Operands& o, Range rows, Range cols, Inde
       }
     }
   }
+}
+
+// blocked() at any depth. A long one (a weight gradient over CQL's 7680 proposals) goes in blocks of kDepthBlock,
+// so that A's block stays in L2 for every column tile. Each chain runs on from the block before: its sum so far is
+// stored to C and loaded back, exactly, so the bits are those of one pass. Accumulating into C needs C's old entries
+// to the end, so it takes one pass.
+template <Kind kKind>
+void blocked_in_depth(const Epilogue& ep, const Operands& o, Range rows, Range cols, Index k, float* c, Index ldc,
+                      float* workspace) {
+  const Index depth = kKind == Kind::kAccumulate ? k : kDepthBlock;
+  Index p0 = 0;
+  do {
+    const Index kb = std::min(depth, k - p0);
+    const Operands at{.a = o.a + p0 * o.a_col,
+                      .a_row = o.a_row,
+                      .a_col = o.a_col,
+                      .b = o.b + p0 * o.b_step,
+                      .b_step = o.b_step,
+                      .b_col = o.b_col};
+    const bool last = p0 + kb == k;
+    if (p0 == 0 && last) blocked<kKind>(ep, at, rows, cols, kb, c, ldc, workspace);
+    else if (p0 == 0) blocked<Kind::kAssign>(Epilogue::assign(), at, rows, cols, kb, c, ldc, workspace);
+    else if (!last) blocked<Kind::kAssign, true>(Epilogue::assign(), at, rows, cols, kb, c, ldc, workspace);
+    else blocked<kKind, true>(ep, at, rows, cols, kb, c, ldc, workspace);
+    p0 += kb;
+  } while (p0 < k);
 }
 
 // The register panel of the vector product: as many row packets as leave room for a load and a broadcast.
@@ -595,28 +621,7 @@ void Gemm::run(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<const Matrix>
                    .b_col = tb ? 1 : b.outerStride()};
   float* const cd = c.data();
   const Index ldc = c.outerStride();
-  with_kind(ep.kind, [&]<Kind kKind>() {
-    // A long depth (a weight gradient over CQL's 7680 proposals) in blocks, so that A's block stays in L2 for every
-    // column tile. Each chain runs on from the block before: its sum so far is stored to C and loaded back, exactly,
-    // so the bits are those of one pass. Accumulating into C needs C's old entries to the end, so it takes one pass.
-    const Index depth = kKind == Kind::kAccumulate ? k_ : kDepthBlock;
-    Index p0 = 0;
-    do {
-      const Index kb = std::min(depth, k_ - p0);
-      const Operands at{.a = o.a + p0 * o.a_col,
-                        .a_row = o.a_row,
-                        .a_col = o.a_col,
-                        .b = o.b + p0 * o.b_step,
-                        .b_step = o.b_step,
-                        .b_col = o.b_col};
-      const bool last = p0 + kb == k_;
-      if (p0 == 0 && last) blocked<kKind>(ep, at, rows, cols, kb, cd, ldc, workspace);
-      else if (p0 == 0) blocked<Kind::kAssign>(Epilogue::assign(), at, rows, cols, kb, cd, ldc, workspace);
-      else if (!last) blocked<Kind::kAssign, true>(Epilogue::assign(), at, rows, cols, kb, cd, ldc, workspace);
-      else blocked<kKind, true>(ep, at, rows, cols, kb, cd, ldc, workspace);
-      p0 += kb;
-    } while (p0 < k_);
-  });
+  with_kind(ep.kind, [&]<Kind kKind>() { blocked_in_depth<kKind>(ep, o, rows, cols, k_, cd, ldc, workspace); });
 }
 
 // Two columns on full packets take the tiles, which read A once for both: 2.4 µs instead of 3.1 for a 256-256 layer.
@@ -632,7 +637,7 @@ void Gemm::run_transposed(const Eigen::Ref<const Matrix>& a, const Eigen::Ref<co
   const Operands o{
       .a = b.data(), .a_row = 1, .a_col = b.outerStride(), .b = a.data(), .b_step = a.outerStride(), .b_col = 1};
   float* const bat = workspace;  // n × m, column-major
-  blocked<Kind::kAssign>(Epilogue::assign(), o, cols, Range{0, m_}, k_, bat, n_, workspace + padded(n_ * m_));
+  blocked_in_depth<Kind::kAssign>(Epilogue::assign(), o, cols, Range{0, m_}, k_, bat, n_, workspace + padded(n_ * m_));
   // The tiles' kAccumulate adds the old entry to the chain's sum, as this does.
   for (Index j = cols.begin; j < cols.end; ++j) {
     for (Index i = 0; i < m_; ++i) c(i, j) = accumulate ? c(i, j) + bat[j + i * n_] : bat[j + i * n_];
