@@ -97,8 +97,9 @@ EIGEN_ALWAYS_INLINE void store(const Epilogue& ep, const P& acc, float* c_ij, In
 // The first `valid` rows of one packet of C, the rest zero: a chain's sum so far, as store() left it.
 EIGEN_ALWAYS_INLINE Packet load(const float* c_ij, Index valid) {
   if (valid >= kPacketSize) return Eigen::internal::ploadu<Packet>(c_ij);
-  alignas(EIGEN_MAX_ALIGN_BYTES) float in[kPacketSize] = {};
-  std::copy_n(c_ij, std::min<Index>(valid, kPacketSize), in);  // the min, as in store()
+  // Element by element over the whole packet: GCC 12 warns that a copy of `valid` floats may run past `in`.
+  alignas(EIGEN_MAX_ALIGN_BYTES) float in[kPacketSize];
+  for (int r = 0; r < kPacketSize; ++r) in[r] = r < valid ? c_ij[r] : 0.0f;
   return Eigen::internal::pload<Packet>(in);
 }
 
